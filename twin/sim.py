@@ -1,0 +1,277 @@
+"""The twin: step a scenario at the chair's 0.1 s control period, observe, keep the truth.
+
+``Twin(scenario, seed)`` assembles the scene (``twin.scene``), compiles it with MuJoCo and
+exposes what the real chair has — the laser scan and the wheel encoders — separately
+from the ground truth that only metrics and tests may read::
+
+    tw = Twin(load("door-left"), seed=3)
+    obs = tw.reset()
+    while tw.time < 10:
+        obs = tw.step(0.4, 0.0)        # u_ref (m/s), ω_ref (rad/s), held for 0.1 s
+    truth = tw.truth()
+
+Physics runs at the model's timestep (2 ms) underneath, in chunks of 10 steps so that the
+person's path, contacts and the encoder window are resolved at 20 ms; the low-level PD
+speed servo lives inside the MJCF (actuators on the u and ω tendons, ``twin.chair``), so
+the chair's response comes from its physics. The laser is cast once per control period
+with ``mujoco.mj_multiRay`` (181 rays ≈ 33 µs), not at every physics step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from twin.errors import InputError
+from twin.observation import Encoders, GroundTruth, Observation, Scan
+from twin.scenario import Scenario
+from twin.scene import CHAIR_PREFIX, build
+
+CONTROL_PERIOD = 0.1  # s (paper §III)
+CHUNK_STEPS = 10
+LASER_GROUPS = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)
+CLEARANCE_RADIUS = 3.0  # m: obstacles farther than this from the chair are not measured
+
+
+@dataclass(frozen=True)
+class ChairGeometry:
+    """What the pipeline may know of the chair's build (from its MJCF custom fields)."""
+
+    control_point: float  # a (m)
+    width: float  # m
+    footprint: tuple[float, float]  # (rear x, front x) in the chair frame (m)
+    track: float  # m
+    wheel_radius: float  # m
+    laser_mount: tuple[float, float]  # (x, y) in the chair frame (m)
+
+
+class Twin:
+    """A scenario compiled and ready to step. Same seed, same run, bit for bit."""
+
+    def __init__(self, scenario: Scenario, seed: int | None = None, *, laser: bool = True):
+        self.scenario = scenario
+        self.laser_enabled = laser
+        scene = build(scenario)
+        try:
+            self.model = mujoco.MjModel.from_xml_string(
+                scene.root.to_xml_string(), scene.root.get_assets()
+            )
+        except ValueError as exc:
+            src = scenario.mjcf or scenario.chair_xml or scenario.source
+            raise InputError(src, "mjcf", f"MuJoCo cannot compile the scene: {exc}") from None
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._steps_per_period = int(round(CONTROL_PERIOD / m.opt.timestep))
+        if self._steps_per_period % CHUNK_STEPS:
+            raise InputError(scenario.source, "timestep",
+                             "the physics timestep must divide 10 ms evenly")
+        name = lambda kind, n: mujoco.mj_name2id(m, kind, CHAIR_PREFIX + n)  # noqa: E731
+        self._body = name(mujoco.mjtObj.mjOBJ_BODY, "chair")
+        self._site_h = name(mujoco.mjtObj.mjOBJ_SITE, "h")
+        self._site_laser = name(mujoco.mjtObj.mjOBJ_SITE, "laser")
+        self._footprint = name(mujoco.mjtObj.mjOBJ_GEOM, "footprint")
+        self._wheel_q = [m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, f"wheel_{s}")]
+                         for s in ("right", "left")]
+        self._act = [name(mujoco.mjtObj.mjOBJ_ACTUATOR, "u_ref"),
+                     name(mujoco.mjtObj.mjOBJ_ACTUATOR, "w_ref")]
+        if min(self._body, self._site_h, self._site_laser, self._footprint, *self._act) < 0:
+            raise InputError(scenario.chair_xml or "<chair>", "names",
+                             "the chair MJCF lacks body 'chair', sites 'h'/'laser', geom "
+                             "'footprint' or actuators 'u_ref'/'w_ref'")
+        self.chair = self._geometry()
+        chair_bodies = [i for i in range(m.nbody) if _descends(m, i, self._body)]
+        self._is_chair_geom = np.isin(m.geom_bodyid, chair_bodies)
+        self._obstacles = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in scene.obstacles],
+            dtype=int,
+        )
+        self._is_obstacle = np.zeros(m.ngeom, bool)
+        self._is_obstacle[self._obstacles] = True
+        self._person_mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p)]
+                              for p in scene.people]
+        nz = scenario.noise
+        n = nz.beams
+        fov = math.radians(nz.fov_deg)
+        self._angles = np.linspace(-fov / 2, fov / 2, n) if n > 1 else np.zeros(1)
+        self._local_dirs = np.column_stack(
+            (np.cos(self._angles), np.sin(self._angles), np.zeros(n))
+        )
+        self._geomid = np.zeros(n, np.int32)
+        self._dist = np.zeros(n)
+        self._fromto = np.zeros(6)
+        self.reset(seed if seed is not None else scenario.seed)
+
+    # ------------------------------------------------------------------ stepping
+    def reset(self, seed: int | None = None) -> Observation:
+        """Back to the start pose, the clock at 0, noise streams re-seeded."""
+        if seed is not None:
+            self.seed = seed
+        ss = np.random.SeedSequence(self.seed)
+        self._rng_laser, self._rng_drop = (np.random.default_rng(s) for s in ss.spawn(2))
+        mujoco.mj_resetData(self.model, self.data)
+        self._place_people(0.0)
+        mujoco.mj_forward(self.model, self.data)
+        # let the chair settle on its wheels before the clock starts
+        for _ in range(50):
+            mujoco.mj_step(self.model, self.data, CHUNK_STEPS)
+        self.data.time = 0.0
+        self._q_prev = self.data.qpos[self._wheel_q].copy()
+        self._touching: set[str] = set()
+        self._v_prev = self._body_velocity()
+        self._accel = np.zeros(2)
+        self.commands = (0.0, 0.0)
+        return self.observe()
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def step(self, u_ref: float, w_ref: float) -> Observation:
+        """Hold (u_ref, ω_ref) for one control period (0.1 s) and observe."""
+        if not (math.isfinite(u_ref) and math.isfinite(w_ref)):
+            raise ValueError(f"commands must be finite, got ({u_ref}, {w_ref})")
+        d = self.data
+        d.ctrl[self._act[0]] = u_ref
+        d.ctrl[self._act[1]] = w_ref
+        self.commands = (float(u_ref), float(w_ref))
+        touching: set[str] = set()
+        chunks = self._steps_per_period // CHUNK_STEPS
+        for c in range(chunks):
+            self._place_people(d.time)
+            if c == chunks - 1:
+                self._q_prev = d.qpos[self._wheel_q].copy()
+            mujoco.mj_step(self.model, d, CHUNK_STEPS)
+            touching |= self._contacts()
+        self._touching = touching
+        v = self._body_velocity()
+        self._accel = (v - self._v_prev) / CONTROL_PERIOD
+        self._v_prev = v
+        return self.observe()
+
+    def observe(self) -> Observation:
+        """The chair's own observation now: encoders, and the scan if the laser is on."""
+        return Observation(self.time, self.scan() if self.laser_enabled else None,
+                           self.encoders())
+
+    # ------------------------------------------------------------------ sensors
+    def scan(self) -> Scan:
+        """A laser scan from the laser site, noise and dropouts as the scenario says."""
+        m, d = self.model, self.data
+        nz = self.scenario.noise
+        rot = d.site_xmat[self._site_laser].reshape(3, 3)
+        vec = (self._local_dirs @ rot.T).ravel()
+        mujoco.mj_multiRay(m, d, d.site_xpos[self._site_laser], vec, LASER_GROUPS, 1, -1,
+                           self._geomid, self._dist, None, self._angles.size, nz.max_range)
+        r = self._dist.copy()
+        hit = self._geomid >= 0
+        if nz.range_sigma > 0:
+            r[hit] += self._rng_laser.normal(0.0, nz.range_sigma, int(hit.sum()))
+        r[~hit | (r > nz.max_range)] = np.inf
+        if nz.dropout > 0:
+            r[self._rng_drop.random(r.size) < nz.dropout] = np.nan
+        return Scan(self.time, r, self._angles.copy(), nz.max_range, self.chair.laser_mount)
+
+    def encoders(self) -> Encoders:
+        """Quantised wheel ticks and the speeds differenced over the last 20 ms chunk."""
+        tpr = self.scenario.noise.encoder_ticks
+        q = self.data.qpos[self._wheel_q]
+        ticks = np.floor(q * tpr / (2 * math.pi)).astype(np.int64)
+        prev = np.floor(self._q_prev * tpr / (2 * math.pi)).astype(np.int64)
+        window = CHUNK_STEPS * self.model.opt.timestep
+        dphi = (ticks - prev) * (2 * math.pi / tpr) / window
+        r, dtrack = self.chair.wheel_radius, self.chair.track
+        u = r * (dphi[0] + dphi[1]) / 2
+        w = r * (dphi[0] - dphi[1]) / dtrack
+        return Encoders(self.time, ticks, tpr, float(u), float(w), window)
+
+    # ------------------------------------------------------------------ ground truth
+    def truth(self) -> GroundTruth:
+        """The simulator's truth now. For metrics and tests only."""
+        d = self.data
+        pos = d.xpos[self._body]
+        rot = d.xmat[self._body].reshape(3, 3)
+        psi = math.atan2(rot[1, 0], rot[0, 0])
+        v = self._body_velocity()
+        c, s = math.cos(psi), math.sin(psi)
+        u = c * v[0] + s * v[1]
+        w = float(d.cvel[self._body][2])
+        acc = np.array([c * self._accel[0] + s * self._accel[1],
+                        -s * self._accel[0] + c * self._accel[1]])
+        people = np.array([d.mocap_pos[i][:2] for i in self._person_mocap]).reshape(-1, 2)
+        return GroundTruth(
+            t=self.time, axle=np.array([pos[0], pos[1], psi]),
+            h=d.site_xpos[self._site_h][:2].copy(), u=float(u), w=w, accel=acc,
+            contacts=tuple(sorted(self._touching)), clearance=self.clearance(), person=people,
+        )
+
+    def clearance(self) -> float:
+        """Closest distance between the chair's footprint and any obstacle (m)."""
+        m, d = self.model, self.data
+        g = self._footprint
+        centre = d.geom_xpos[g]
+        best = math.inf
+        near = self._obstacles[
+            np.linalg.norm(d.geom_xpos[self._obstacles][:, :2] - centre[:2], axis=1)
+            - m.geom_rbound[self._obstacles] < CLEARANCE_RADIUS
+        ]
+        for o in near:
+            dist = mujoco.mj_geomDistance(m, d, g, int(o), CLEARANCE_RADIUS, self._fromto)
+            best = min(best, dist)
+        return best
+
+    # ------------------------------------------------------------------ helpers
+    def _contacts(self) -> set[str]:
+        d = self.data
+        if d.ncon == 0:
+            return set()
+        pairs = d.contact.geom[: d.ncon]
+        out = set()
+        for g1, g2 in pairs:
+            if self._is_chair_geom[g1] and self._is_obstacle[g2]:
+                out.add(self.model.geom(g2).name)
+            elif self._is_chair_geom[g2] and self._is_obstacle[g1]:
+                out.add(self.model.geom(g1).name)
+        return out
+
+    def _body_velocity(self) -> np.ndarray:
+        """World-frame linear velocity (x, y) of the axle centre."""
+        return self.data.qvel[0:2].copy()
+
+    def _place_people(self, t: float) -> None:
+        if self.scenario.person is None:
+            return
+        p = self.scenario.person.position(t)
+        self.data.mocap_pos[self._person_mocap[0]][:2] = p
+
+    def _geometry(self) -> ChairGeometry:
+        m = self.model
+
+        def numeric(n: str) -> np.ndarray:
+            i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, CHAIR_PREFIX + n)
+            if i < 0:
+                raise InputError(self.scenario.chair_xml or "<chair>", f"custom/numeric {n}",
+                                 "missing in the chair MJCF")
+            adr, size = m.numeric_adr[i], m.numeric_size[i]
+            return m.numeric_data[adr: adr + size]
+
+        laser = m.site_pos[self._site_laser]
+        fp = numeric("footprint")
+        return ChairGeometry(
+            control_point=float(numeric("control_point")[0]),
+            width=float(numeric("width")[0]),
+            footprint=(float(fp[0]), float(fp[1])),
+            track=float(numeric("track")[0]),
+            wheel_radius=float(numeric("wheel_radius")[0]),
+            laser_mount=(float(laser[0]), float(laser[1])),
+        )
+
+
+def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
+    while body > 0:
+        if body == root:
+            return True
+        body = model.body_parentid[body]
+    return False
