@@ -1,0 +1,97 @@
+"""Least-squares baseline on the linear regression form (the literature's method).
+
+The model is linear in θ (paper §II-E 1; Martins et al. 2008; De La Cruz & Carelli 2008):
+
+    u_ref = θ1 u̇ − θ3 ω² + θ4 u,      ω_ref = θ2 ω̇ + θ5 u ω + θ6 ω,
+
+i.e. ``[u_ref; ω_ref] = Φ(u, ω, u̇, ω̇) θ`` with Φ from :func:`twin.dynamics.regressor`.
+
+Derivatives: a Savitzky–Golay filter (cubic, 9 samples = 0.8 s window at 10 Hz) smooths u
+and ω and gives u̇, ω̇ as the derivative of the same local polynomial. The *same* filter
+smooths the commands u_ref, ω_ref, so that both sides of the (linear part of the)
+equation see the same filter. The products ω², uω are then formed from the filtered
+signals inside :func:`~twin.dynamics.regressor` (a small approximation). Each segment is
+filtered on its own (no filtering across a gap), the rows are stacked and solved by least
+squares. Because the two equations share no parameter, they are two independent
+regressions; the covariance of each is ``s² (Φ_bᵀ Φ_b)⁻¹`` with its own residual variance
+``s²`` and the 95 % interval uses Student's t.
+
+Known weakness, reported rather than hidden: with a 0.1 s sample the angular mode
+(θ2/θ6 ≈ 25 ms) is not resolved, so ω̇ from filtered samples is badly biased and θ2 comes
+out wrong; the errors-in-variables (noise in Φ) bias the other parameters a little, and the
+residuals are coloured, so these intervals are not honest. The output-error estimator
+(:mod:`identification.output_error`) does not have these problems.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import savgol_filter
+from scipy.stats import t as student_t
+
+from identification.logs import Segment
+from twin.dynamics import regressor
+
+SG_WINDOW = 9
+SG_ORDER = 3
+
+
+@dataclass
+class LeastSquaresResult:
+    """θ, its covariance and 95 % intervals from the regression form."""
+
+    theta: np.ndarray
+    cov: np.ndarray
+    ci95: np.ndarray
+    n_rows: int
+
+
+def filtered(seg: Segment, window: int = SG_WINDOW, order: int = SG_ORDER) -> dict:
+    """Savitzky–Golay filtered signals and derivatives of one segment."""
+    n = len(seg)
+    win = min(window, n if n % 2 else n - 1)
+    ordr = min(order, win - 1)
+    dt = float(np.median(np.diff(seg.t)))
+
+    def sg(x, deriv=0):
+        return savgol_filter(np.asarray(x, float), win, ordr, deriv=deriv, delta=dt)
+
+    return {"u": sg(seg.u), "w": sg(seg.w), "du": sg(seg.u, 1), "dw": sg(seg.w, 1),
+            "u_ref": sg(seg.u_ref), "w_ref": sg(seg.w_ref)}
+
+
+def estimate(segments: list[Segment], window: int = SG_WINDOW,
+             order: int = SG_ORDER) -> LeastSquaresResult:
+    """Least-squares θ from the stacked filtered regression of all segments."""
+    phis_u, phis_w, ys_u, ys_w = [], [], [], []
+    for seg in segments:
+        if len(seg) < order + 2:
+            continue
+        f = filtered(seg, window, order)
+        phi = regressor(f["u"], f["w"], f["du"], f["dw"])
+        n = len(seg)
+        phis_u.append(phi[:n])
+        phis_w.append(phi[n:])
+        ys_u.append(f["u_ref"])
+        ys_w.append(f["w_ref"])
+    theta = np.zeros(6)
+    cov = np.zeros((6, 6))
+    ci = np.zeros((6, 2))
+    n_rows = 0
+    for cols, phis, ys in (([0, 2, 3], phis_u, ys_u), ([1, 4, 5], phis_w, ys_w)):
+        A = np.vstack(phis)[:, cols]
+        y = np.concatenate(ys)
+        sol, *_ = np.linalg.lstsq(A, y, rcond=None)
+        r = y - A @ sol
+        dof = max(1, y.size - len(cols))
+        s2 = float(r @ r) / dof
+        c = s2 * np.linalg.pinv(A.T @ A)
+        half = student_t.ppf(0.975, dof) * np.sqrt(np.diag(c))
+        theta[cols] = sol
+        cov[np.ix_(cols, cols)] = c
+        ci[cols, 0] = sol - half
+        ci[cols, 1] = sol + half
+        n_rows += y.size
+    return LeastSquaresResult(theta, cov, ci, n_rows)
