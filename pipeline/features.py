@@ -192,13 +192,9 @@ class _Sums:
     """Prefix sums of x, y, x², y², xy for O(1) TLS fits of any contiguous range."""
 
     def __init__(self, x: np.ndarray, y: np.ndarray) -> None:
-        z = np.zeros((5, x.size + 1))
-        np.cumsum(x, out=z[0, 1:])
-        np.cumsum(y, out=z[1, 1:])
-        np.cumsum(x * x, out=z[2, 1:])
-        np.cumsum(y * y, out=z[3, 1:])
-        np.cumsum(x * y, out=z[4, 1:])
-        self.z = z.T.tolist()  # python floats: scalar fits are faster without numpy
+        z = np.zeros((x.size + 1, 5))
+        np.cumsum(np.column_stack((x, y, x * x, y * y, x * y)), axis=0, out=z[1:])
+        self.z = z.tolist()  # python floats: scalar fits are faster without numpy
 
     def fit(self, a: int, b: int) -> tuple[float, float]:
         """TLS line (ρ, α) of points ``a..b-1`` (ρ ≥ 0)."""
@@ -218,29 +214,31 @@ class _Sums:
 
 
 def _maxres(x: np.ndarray, y: np.ndarray, a: int, b: int, rho: float, al: float) -> float:
-    return float(np.max(np.abs(x[a:b] * math.cos(al) + y[a:b] * math.sin(al) - rho)))
+    return float(np.abs(x[a:b] * math.cos(al) + y[a:b] * math.sin(al) - rho).max())
 
 
 def _split(x, y, sums: _Sums, a: int, b: int, thr: float, min_pts: int) -> list[tuple[int, int]]:
-    """Recursive split of points ``a..b-1`` into ranges whose TLS residuals are ≤ thr."""
+    """Recursive end-point-fit split of points ``a..b-1``: a range is split at the point
+    farthest from the chord joining its ends while that distance exceeds ``thr`` (the TLS
+    test comes in :func:`_merge`)."""
     out: list[tuple[int, int]] = []
     stack = [(a, b)]
     while stack:
         a, b = stack.pop()
-        n = b - a
-        if n < 3:
+        if b - a < 3:
             out.append((a, b))
             continue
-        rho, al = sums.fit(a, b)
-        if _maxres(x, y, a, b, rho, al) <= thr:
+        x0, y0 = x[a], y[a]
+        dx = x[b - 1] - x0
+        dy = y[b - 1] - y0
+        nn = math.hypot(dx, dy)
+        d = np.abs((x[a + 1 : b - 1] - x0) * dy - (y[a + 1 : b - 1] - y0) * dx)
+        k = int(d.argmax())
+        if d[k] <= thr * nn:
             out.append((a, b))
             continue
-        # split at the point farthest from the chord (iterative end-point fit)
-        dx = x[b - 1] - x[a]
-        dy = y[b - 1] - y[a]
-        d = np.abs((x[a + 1 : b - 1] - x[a]) * dy - (y[a + 1 : b - 1] - y[a]) * dx)
-        k = a + 1 + int(np.argmax(d))
-        stack.append((k, b))  # the shared point k is resolved after merging
+        k += a + 1
+        stack.append((k, b))  # the shared point k is resolved after splitting
         stack.append((a, k + 1))
     out.sort()
     return out
@@ -344,7 +342,7 @@ def _trim(x, y, sums: _Sums, segs: list[tuple[int, int]], tol: float) -> list[tu
 def segment_ranges(scan: Scan, params: FeatureParams = FeatureParams()):
     """Clusters, then split and merge: ranges of points that form lines.
 
-    Returns ``(idx, x, y, runs, segs)`` with ``x, y`` the chair-frame points of the valid
+    Returns ``(idx, x, y, runs, segs, sums)`` with ``x, y`` the chair-frame points of the valid
     beams ``idx``, ``runs`` the clusters and ``segs`` the line ranges (half-open, into idx).
     """
     idx, runs = clusters(scan, params)
@@ -354,8 +352,8 @@ def segment_ranges(scan: Scan, params: FeatureParams = FeatureParams()):
     x = r * np.cos(ang) + mx
     y = r * np.sin(ang) + my
     segs: list[tuple[int, int]] = []
+    sums = _Sums(x, y) if idx.size else None
     if idx.size:
-        sums = _Sums(x, y)
         thr = params.split_threshold
         for a, b in runs:
             if b - a < params.min_points:
@@ -366,7 +364,7 @@ def segment_ranges(scan: Scan, params: FeatureParams = FeatureParams()):
             pieces = _refine(x, y, sums, pieces)
             pieces = _trim(x, y, sums, pieces, params.end_trim_k * params.sigma_r)
             segs.extend(p for p in pieces if p[1] - p[0] >= params.min_points)
-    return idx, x, y, runs, segs
+    return idx, x, y, runs, segs, sums
 
 
 def extract(scan: Scan, params: FeatureParams = FeatureParams()) -> Features:
@@ -374,7 +372,7 @@ def extract(scan: Scan, params: FeatureParams = FeatureParams()) -> Features:
 
     See the module docstring for the method (paper §II-B, §II-D; refs [14], [19]).
     """
-    idx, x, y, runs, segs = segment_ranges(scan, params)
+    idx, x, y, runs, segs, sums = segment_ranges(scan, params)
     n_beams = np.asarray(scan.ranges).size
     ang_all = np.asarray(scan.angles, float)
     origin = np.array([float(scan.mount[0]), float(scan.mount[1])])
@@ -387,54 +385,60 @@ def extract(scan: Scan, params: FeatureParams = FeatureParams()) -> Features:
     for c, (a, b) in enumerate(runs):
         cluster[idx[a:b]] = c
 
+    # fits, endpoints projected onto the line, lengths: scalar work per segment
+    xl, yl = x.tolist(), y.tolist()
+    kept, rl, al, el = [], [], [], []
+    for a, b in segs:
+        r_, a_ = sums.fit(a, b)
+        c_, s_ = math.cos(a_), math.sin(a_)
+        e0 = xl[a] * c_ + yl[a] * s_ - r_
+        e1 = xl[b - 1] * c_ + yl[b - 1] * s_ - r_
+        q = (xl[a] - e0 * c_, yl[a] - e0 * s_, xl[b - 1] - e1 * c_, yl[b - 1] - e1 * s_)
+        if math.hypot(q[2] - q[0], q[3] - q[1]) < params.min_length:
+            continue
+        kept.append((a, b))
+        rl.append(r_)
+        al.append(a_)
+        el.append(q)
+    segs = kept
     m = len(segs)
-    rho = np.empty(m)
-    alpha = np.empty(m)
     if m:
-        sums = _Sums(x, y)
-        for i, (a, b) in enumerate(segs):
-            rho[i], alpha[i] = sums.fit(a, b)
+        rho = np.array(rl)
+        alpha = np.array(al)
+        ends = np.array(el).reshape(m, 2, 2)
+        ca, sn = np.cos(alpha), np.sin(alpha)
         sa = np.array([s[0] for s in segs])
         sb = np.array([s[1] for s in segs])
-        ca, sn = np.cos(alpha), np.sin(alpha)
-        # endpoints projected onto the line, in scan order
-        p0 = np.column_stack((x[sa], y[sa]))
-        p1 = np.column_stack((x[sb - 1], y[sb - 1]))
-        nrm = np.column_stack((ca, sn))
-        e0 = np.einsum("ij,ij->i", p0, nrm) - rho
-        e1 = np.einsum("ij,ij->i", p1, nrm) - rho
-        ends = np.stack((p0 - e0[:, None] * nrm, p1 - e1[:, None] * nrm), axis=1)
-        length = np.hypot(*(ends[:, 1] - ends[:, 0]).T)
-        keep = length >= params.min_length
-        # covariance sums per segment (bincount over a segment label per point)
-        lab = np.full(x.size, m, int)
-        for i, (a, b) in enumerate(segs):
-            lab[a:b] = i
-        inseg = lab < m
-        li = lab[inseg]
-        px, py = x[inseg], y[inseg]
-        s = -sn[li] * px + ca[li] * py
-        angp = ang_all[idx[inseg]]
-        c = ca[li] * np.cos(angp) + sn[li] * np.sin(angp)
+        # covariance sums per segment, one reduceat over the segments' points
+        lens = sb - sa
+        pick = np.concatenate([np.arange(a, b) for a, b in segs])
+        li = np.repeat(np.arange(m), lens)
+        px, py = x[pick], y[pick]
+        cl, sl = ca[li], sn[li]
+        s = cl * py - sl * px
+        angp = ang_all[idx[pick]]
+        c = cl * np.cos(angp) + sl * np.sin(angp)
         w = (params.sigma_r * c) ** 2
-        cnt = np.bincount(li, minlength=m).astype(float)
-        S1 = np.bincount(li, s, m)
-        S2 = np.bincount(li, s * s, m)
-        W0 = np.bincount(li, w, m)
-        W1 = np.bincount(li, w * s, m)
-        W2 = np.bincount(li, w * s * s, m)
-        A = np.empty((m, 2, 2))
-        A[:, 0, 0], A[:, 0, 1], A[:, 1, 0], A[:, 1, 1] = cnt, -S1, -S1, S2
-        B = np.empty((m, 2, 2))
-        B[:, 0, 0], B[:, 0, 1], B[:, 1, 0], B[:, 1, 1] = W0, -W1, -W1, W2
-        Ai = np.linalg.inv(A)
-        cov = Ai @ B @ Ai
-        cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
-        rho, alpha, cov, ends = rho[keep], alpha[keep], cov[keep], ends[keep]
-        beams = np.column_stack((idx[sa], idx[sb - 1]))[keep]
-        npts = (sb - sa)[keep]
+        ws = w * s
+        vals = np.column_stack((s, s * s, w, ws, ws * s))
+        S1, S2, W0, W1, W2 = np.add.reduceat(vals, np.cumsum(lens) - lens, axis=0).T
+        # A = [[n, −S1], [−S1, S2]], B = [[W0, −W1], [−W1, W2]], cov = A⁻¹ B A⁻¹
+        det = lens * S2 - S1 * S1
+        i00, i01, i11 = S2 / det, S1 / det, lens / det
+        t00 = i00 * W0 - i01 * W1
+        t01 = -i00 * W1 + i01 * W2
+        t10 = i01 * W0 - i11 * W1
+        t11 = -i01 * W1 + i11 * W2
+        cov = np.empty((m, 2, 2))
+        cov[:, 0, 0] = t00 * i00 + t01 * i01
+        cov[:, 0, 1] = cov[:, 1, 0] = t10 * i00 + t11 * i01
+        cov[:, 1, 1] = t10 * i01 + t11 * i11
+        beams = np.column_stack((idx[sa], idx[sb - 1]))
+        npts = lens
         alpha = wrap(alpha)
     else:
+        rho = np.zeros(0)
+        alpha = np.zeros(0)
         cov = np.zeros((0, 2, 2))
         ends = np.zeros((0, 2, 2))
         beams = np.zeros((0, 2), int)
@@ -461,48 +465,54 @@ def extract(scan: Scan, params: FeatureParams = FeatureParams()) -> Features:
 
 
 def _corners(rho, alpha, cov, ends, origin, params: FeatureParams):
-    """Corners between consecutive segments (see module docstring, step 4)."""
+    """Corners between consecutive segments (see module docstring, step 4).
+
+    Scalar code: a scan has a handful of candidate pairs, for which plain floats beat
+    numpy's per-call overhead.
+    """
     m = rho.size
-    if m < 2:
+    out_c, out_cov, out_cvx, out_l = [], [], [], []
+    if m >= 2:
+        rl, al = rho.tolist(), alpha.tolist()
+        el = ends.reshape(m, 4).tolist()
+        ox, oy = float(origin[0]), float(origin[1])
+        smin = math.sin(params.corner_min_angle)
+        for i in range(m - 1):
+            j = i + 1
+            ei, ej = el[i], el[j]
+            if math.hypot(ej[0] - ei[2], ej[1] - ei[3]) > params.corner_max_gap:
+                continue
+            c1, s1, c2, s2 = math.cos(al[i]), math.sin(al[i]), math.cos(al[j]), math.sin(al[j])
+            det = c1 * s2 - s1 * c2  # sine of the angle between the normals
+            if abs(det) < smin:
+                continue
+            cx = (rl[i] * s2 - rl[j] * s1) / det
+            cy = (c1 * rl[j] - c2 * rl[i]) / det
+            if (
+                math.hypot(cx - ei[2], cy - ei[3]) > params.corner_max_dist
+                or math.hypot(cx - ej[0], cy - ej[1]) > params.corner_max_dist
+            ):
+                continue
+            # dc = A⁻¹ [dρ1 − (t1·c) dα1; dρ2 − (t2·c) dα2],  A = [[c1, s1], [c2, s2]]
+            tc1 = -s1 * cx + c1 * cy
+            tc2 = -s2 * cx + c2 * cy
+            ai = np.array([[s2, -s1], [-c2, c1]]) / det
+            g = np.array([[1.0, -tc1, 0.0, 0.0], [0.0, 0.0, 1.0, -tc2]])
+            J = ai @ g
+            C = np.zeros((4, 4))
+            C[:2, :2] = cov[i]
+            C[2:, 2:] = cov[j]
+            cc = J @ C @ J.T
+            out_cov.append(0.5 * (cc + cc.T))
+            # concave when the corner and the laser lie on opposite sides of the chord
+            # joining the far ends of the two segments
+            px, py, qx, qy = ei[0], ei[1], ej[2], ej[3]
+            dx, dy = qx - px, qy - py
+            side_c = dx * (cy - py) - dy * (cx - px)
+            side_o = dx * (oy - py) - dy * (ox - px)
+            out_c.append((cx, cy))
+            out_cvx.append(side_c * side_o > 0)
+            out_l.append((i, j))
+    if not out_c:
         return np.zeros((0, 2)), np.zeros((0, 2, 2)), np.zeros(0, bool), np.zeros((0, 2), int)
-    i = np.arange(m - 1)
-    j = i + 1
-    gap = np.hypot(*(ends[j, 0] - ends[i, 1]).T)
-    dal = np.abs(np.sin(alpha[j] - alpha[i]))  # sine of the acute angle between lines
-    ok = (gap <= params.corner_max_gap) & (dal >= math.sin(params.corner_min_angle))
-    i, j = i[ok], j[ok]
-    if i.size == 0:
-        return np.zeros((0, 2)), np.zeros((0, 2, 2)), np.zeros(0, bool), np.zeros((0, 2), int)
-    c1, s1, c2, s2 = np.cos(alpha[i]), np.sin(alpha[i]), np.cos(alpha[j]), np.sin(alpha[j])
-    det = c1 * s2 - s1 * c2
-    cx = (rho[i] * s2 - rho[j] * s1) / det
-    cy = (c1 * rho[j] - c2 * rho[i]) / det
-    cp = np.column_stack((cx, cy))
-    d0 = np.hypot(*(cp - ends[i, 1]).T)
-    d1 = np.hypot(*(cp - ends[j, 0]).T)
-    ok = (d0 <= params.corner_max_dist) & (d1 <= params.corner_max_dist)
-    i, j, cp = i[ok], j[ok], cp[ok]
-    c1, s1, c2, s2, det = c1[ok], s1[ok], c2[ok], s2[ok], det[ok]
-    k = i.size
-    # Ainv of A = [[c1, s1], [c2, s2]]
-    Ainv = np.empty((k, 2, 2))
-    Ainv[:, 0, 0], Ainv[:, 0, 1] = s2 / det, -s1 / det
-    Ainv[:, 1, 0], Ainv[:, 1, 1] = -c2 / det, c1 / det
-    tc1 = -s1 * cp[:, 0] + c1 * cp[:, 1]
-    tc2 = -s2 * cp[:, 0] + c2 * cp[:, 1]
-    G = np.zeros((k, 2, 4))
-    G[:, 0, 0], G[:, 0, 1] = 1.0, -tc1
-    G[:, 1, 2], G[:, 1, 3] = 1.0, -tc2
-    J = Ainv @ G
-    C = np.zeros((k, 4, 4))
-    C[:, :2, :2] = cov[i]
-    C[:, 2:, 2:] = cov[j]
-    ccov = J @ C @ np.swapaxes(J, 1, 2)
-    ccov = 0.5 * (ccov + np.swapaxes(ccov, 1, 2))
-    # concave when the corner and the laser are on opposite sides of the far-ends chord
-    P, Q = ends[i, 0], ends[j, 1]
-    d = Q - P
-    side_c = d[:, 0] * (cp[:, 1] - P[:, 1]) - d[:, 1] * (cp[:, 0] - P[:, 0])
-    side_o = d[:, 0] * (origin[1] - P[:, 1]) - d[:, 1] * (origin[0] - P[:, 0])
-    convex = side_c * side_o > 0
-    return cp, ccov, convex, np.column_stack((i, j))
+    return np.array(out_c), np.array(out_cov), np.array(out_cvx), np.array(out_l)

@@ -13,6 +13,8 @@ import numpy as np
 
 from twin.observation import Scan
 
+HEADING = np.pi / 4  # ±45° off the door
+
 
 def beam_angles(n: int = 181, fov: float = np.pi) -> np.ndarray:
     """Beam angles of an ``n``-beam fan over ``fov`` (the twin's convention)."""
@@ -128,7 +130,7 @@ def room(
     return Room(np.concatenate(walls), jambs, disposition, w)
 
 
-def start_pose(rng: np.random.Generator, rm: Room, dist=(2.0, 6.0), heading=np.radians(45)):
+def start_pose(rng: np.random.Generator, rm: Room, dist=(2.0, 6.0), heading=HEADING):
     """A start pose 2–6 m from the door (inside the room), heading ±45° off the door."""
     mid = rm.midpoint if rm.jambs is not None else np.array([6.0, 0.0])
     for _ in range(1000):
