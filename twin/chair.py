@@ -165,9 +165,9 @@ def chair_mjcf(p: ChairParameters = ChairParameters(), name: str = "wheelchair")
     cx = (p.front - p.rear) / 2
     occ_z = 0.55
     k2 = p.occupant_gyration**2
-    occ_i = (
-        p.occupant_mass * 0.04,
-        p.occupant_mass * 0.05,
+    occ_i = (  # roll and pitch inertia do not enter θ; sized to satisfy A + B ≥ C
+        p.occupant_mass * (0.02 + 0.6 * k2),
+        p.occupant_mass * (0.03 + 0.6 * k2),
         p.occupant_mass * k2,
     )
     ground = -r  # floor height in the chair frame

@@ -90,6 +90,7 @@ class Twin:
         )
         self._is_obstacle = np.zeros(m.ngeom, bool)
         self._is_obstacle[self._obstacles] = True
+        self._static_boxes: tuple[np.ndarray, np.ndarray] | None = None
         self._person_mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p)]
                               for p in scene.people]
         nz = scenario.noise
@@ -139,12 +140,14 @@ class Twin:
         self.commands = (float(u_ref), float(w_ref))
         touching: set[str] = set()
         chunks = self._steps_per_period // CHUNK_STEPS
+        near = self._near_obstacle()
         for c in range(chunks):
             self._place_people(d.time)
             if c == chunks - 1:
                 self._q_prev = d.qpos[self._wheel_q].copy()
             mujoco.mj_step(self.model, d, CHUNK_STEPS)
-            touching |= self._contacts()
+            if near:
+                touching |= self._contacts()
         self._touching = touching
         v = self._body_velocity()
         self._accel = (v - self._v_prev) / CONTROL_PERIOD
@@ -220,21 +223,49 @@ class Twin:
         for o in near:
             dist = mujoco.mj_geomDistance(m, d, g, int(o), CLEARANCE_RADIUS, self._fromto)
             best = min(best, dist)
-        return best
+        return best if best < CLEARANCE_RADIUS else math.inf
 
     # ------------------------------------------------------------------ helpers
+    def _near_obstacle(self) -> bool:
+        """Cheap bound: could the chair touch an obstacle within the next period?
+
+        The footprint's bounding circle against the obstacles' world-aligned bounding
+        boxes, with a 0.5 m allowance for 0.1 s of motion of the chair and of people;
+        contacts are looked up every 20 ms only when this says they are possible.
+        """
+        d = self.data
+        x, y = d.geom_xpos[self._footprint][:2]
+        lo, hi = self._obstacle_boxes(d)
+        inside = (lo[:, 0] < x) & (x < hi[:, 0]) & (lo[:, 1] < y) & (y < hi[:, 1])
+        return bool(inside.any())
+
+    def _obstacle_boxes(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """World (x, y) bounds of each obstacle, grown by the footprint radius + 0.5 m."""
+        m = self.model
+        obs = self._obstacles
+        if self._static_boxes is None or self._person_mocap:
+            rot = np.abs(d.geom_xmat[obs].reshape(-1, 3, 3))
+            centre = d.geom_xpos[obs] + np.einsum("kij,kj->ki", d.geom_xmat[obs].reshape(-1, 3, 3),
+                                                  m.geom_aabb[obs, :3])
+            half = np.einsum("kij,kj->ki", rot, m.geom_aabb[obs, 3:])
+            grow = m.geom_rbound[self._footprint] + 0.5
+            self._static_boxes = (centre[:, :2] - half[:, :2] - grow,
+                                  centre[:, :2] + half[:, :2] + grow)
+        return self._static_boxes
+
     def _contacts(self) -> set[str]:
+        """Names of obstacle geoms in contact with any chair geom now."""
         d = self.data
         if d.ncon == 0:
             return set()
         pairs = d.contact.geom[: d.ncon]
-        out = set()
-        for g1, g2 in pairs:
-            if self._is_chair_geom[g1] and self._is_obstacle[g2]:
-                out.add(self.model.geom(g2).name)
-            elif self._is_chair_geom[g2] and self._is_obstacle[g1]:
-                out.add(self.model.geom(g1).name)
-        return out
+        chair = self._is_chair_geom[pairs]
+        obst = self._is_obstacle[pairs]
+        hits = (chair[:, 0] & obst[:, 1]) | (chair[:, 1] & obst[:, 0])
+        if not hits.any():
+            return set()
+        other = np.where(obst[hits][:, 1], pairs[hits][:, 1], pairs[hits][:, 0])
+        return {self.model.geom(int(g)).name for g in other}
 
     def _body_velocity(self) -> np.ndarray:
         """World-frame linear velocity (x, y) of the axle centre."""
