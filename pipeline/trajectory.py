@@ -18,8 +18,10 @@ r(t) is Lipschitz with constant a_raw; its moving average over τ = 2 a_raw / j_
 
     S(t) = (1/τ) ∫ r over [t − τ/2, t + τ/2],
 
-keeps |Ṡ| ≤ a_raw and makes S̈ = (ṙ(t+τ/2) − ṙ(t−τ/2))/τ, i.e. |jerk| ≤ 2 a_raw/τ = j_max,
+keeps |Ṡ| ≤ a_raw and makes S̈ = (ṙ(t+τ/2) − ṙ(t−τ/2))/τ, i.e. |jerk| ≤ 2 a_raw/τ; τ is
+set so that this is j_max/1.2 (the 20 % absorb the 0.01 s grid's interpolation ripple),
 and moves a velocity minimum up by at most a_raw τ/4 (subtracted from the cap beforehand).
+r is held at v0 for the first τ/2 (so that S(0) = v0 and Ṡ(0) = 0 on a fresh start).
 Continuity at replanning: S is corrected by a cubic Hermite blend over τ_b so that
 σ̇(0) = v0 and σ̈(0) = a0 exactly (the previous desired speed and tangential
 acceleration), and scaled by a factor solved in closed form so that the distance is exactly
@@ -44,7 +46,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import BSpline, CubicSpline, make_interp_spline
 
 
 @dataclass
@@ -74,7 +76,7 @@ class Limits:
     w_max: float = 1.0
     blend: float = 2.0
     min_first: float = 0.3
-    dt: float = 0.02
+    dt: float = 0.01
     ds: float = 0.01
 
 
@@ -95,7 +97,7 @@ class Trajectory:
     t0: float
     spline: CubicSpline  # p(s), s chord-length parameter
     s_of_sigma: CubicSpline  # inverse of the arc length
-    sigma_of_t: CubicSpline  # time law, t relative to t0
+    sigma_of_t: BSpline  # time law σ(t), t relative to t0
     length: float
     duration: float
     knots: np.ndarray = field(repr=False)  # (k, 2) the points joined
@@ -193,7 +195,7 @@ def build_trajectory(
     kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(speed, 1e-9) ** 3
 
     a_raw = 0.5 * lim.a_max
-    tau = 2.0 * a_raw / lim.j_max
+    tau = 2.4 * a_raw / lim.j_max  # bound 2 a_raw/τ = j_max/1.2: headroom for the grid
     margin = a_raw * tau / 4.0
     with np.errstate(divide="ignore"):
         cap = np.minimum.reduce(
@@ -226,8 +228,9 @@ def build_trajectory(
     t_raw = np.concatenate([[0.0], np.cumsum(dt_seg)])
     g = lim.dt
     nb = max(1, int(round(tau / g)))
-    tg = np.arange(0.0, t_raw[-1] + (nb + 2) * g, g)
-    r = np.interp(tg, t_raw, v, right=0.0)
+    hold = 0.5 * nb * g  # r is held at v0 for τ/2 first, so that S(0) = v0, Ṡ(0) = 0
+    tg = np.arange(0.0, t_raw[-1] + hold + (nb + 2) * g, g)
+    r = np.interp(tg - hold, t_raw, v, left=v0, right=0.0)
     # moving average: past padded with v0, future with 0
     padded = np.concatenate([np.full(nb, v0), r, np.zeros(nb)])
     kernel = np.ones(nb + 1) / (nb + 1)
@@ -243,11 +246,14 @@ def build_trajectory(
     k = (L - v0 * I0 - a0 * I1) / denom if denom > 1e-9 else 1.0
     vel = np.maximum(k * S + (v0 - k * S[0]) * B0 + (a0 - k * dS0) * B1, 0.0)
     sig_t = np.concatenate([[0.0], np.cumsum(0.5 * (vel[1:] + vel[:-1]) * g)])
-    end = int(np.searchsorted(sig_t, L - 1e-9))
-    end = min(max(end, 2), len(tg) - 1)
+    moving = np.nonzero(vel > 0.0)[0]
+    end = min(max(int(moving[-1]) + 1 if moving.size else 2, 2), len(tg) - 1)
     sig_t = np.minimum(sig_t[: end + 1], L)
     sig_t[-1] = L
-    sigma_of_t = CubicSpline(tg[: end + 1], sig_t, bc_type=((1, v0), (1, 0.0)))
+    # quintic interpolant: σ̇(0) = v0 and σ̈(0) = a0 exactly, σ̇ = σ̈ = 0 at the end, C⁴
+    sigma_of_t = make_interp_spline(
+        tg[: end + 1], sig_t, k=5, bc_type=([(1, v0), (2, a0)], [(1, 0.0), (2, 0.0)])
+    )
     s_of_sigma = CubicSpline(sigma, s) if L > 1e-9 else CubicSpline([0, 1], [0, 0])
     return Trajectory(
         t0=float(t0),

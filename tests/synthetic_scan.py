@@ -49,16 +49,18 @@ def room(door: str = "middle", width: float = 0.9, depth: float = 5.0, half: flo
         c = offset
         segs += [((depth, -half), (depth, c - w)), ((depth, c + w), (depth, half))]
         segs += [((0, -half), (0, half)), ((0, -half), (depth, -half)), ((0, half), (depth, half))]
-        segs += [((depth, -half - 1), (depth + 3, -half - 1)), ((depth, half + 1), (depth + 3, half + 1)),
-                 ((depth + 3, -half - 1), (depth + 3, half + 1))]
+        far = depth + 3
+        segs += [((depth, -half - 1), (far, -half - 1)), ((depth, half + 1), (far, half + 1)),
+                 ((far, -half - 1), (far, half + 1))]
         return segs, np.array([depth, c]), np.array([1.0, 0.0])
     x = depth - 1.0 + offset
     sgn = 1.0 if door == "left" else -1.0
     yw = sgn * half
     segs += [((0, yw), (x - w, yw)), ((x + w, yw), (depth, yw))]
     segs += [((0, -yw), (depth, -yw)), ((0, -half), (0, half)), ((depth, -half), (depth, half))]
-    segs += [((x - 1.5, yw + sgn * 3), (x + 1.5, yw + sgn * 3)), ((x - 1.5, yw), (x - 1.5, yw + sgn * 3)),
-             ((x + 1.5, yw), (x + 1.5, yw + sgn * 3))]
+    yf = yw + sgn * 3
+    segs += [((x - 1.5, yf), (x + 1.5, yf)), ((x - 1.5, yw), (x - 1.5, yf)),
+             ((x + 1.5, yw), (x + 1.5, yf))]
     return segs, np.array([x, yw]), np.array([0.0, sgn])
 
 
