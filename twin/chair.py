@@ -329,3 +329,14 @@ def theta_of_parameters(p: ChairParameters) -> np.ndarray:
     model = mujoco.MjModel.from_xml_string(chair_mjcf(p))
     mp, spin = mass_properties(model)
     return theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin), mp)
+
+
+def main() -> None:  # pragma: no cover - maintenance entry point
+    """Regenerate ``models/wheelchair/wheelchair.xml`` from the default constants."""
+    import models
+
+    write_chair_xml(ChairParameters(), models.path("wheelchair", "wheelchair.xml"))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

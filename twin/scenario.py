@@ -336,7 +336,7 @@ def _door(v: _Validator, d: dict) -> Door:
     if width < 0.3:
         raise InputError(v.src, "door.jambs", f"the jambs are only {width:.2f} m apart")
     t = jambs[1] - jambs[0]
-    normal = np.array([t[1], -t[0]]) / width  # crossing direction: left jamb first
+    normal = np.array([-t[1], t[0]]) / width  # crossing direction: left jamb first
     thick = v.get(d, "wall_thickness", float, default=0.12, positive=True,
                   field="door.wall_thickness")
     return Door(jambs, normal, thick, "user")
