@@ -38,7 +38,8 @@ def test_noise_free_scan_equals_analytic_distances_within_1mm():
     truth = tw.truth()
     x, y, psi = truth.axle
     lx, ly = tw.chair.laser_mount
-    origin = (x + lx * math.cos(psi) - ly * math.sin(psi), y + lx * math.sin(psi) + ly * math.cos(psi))
+    c, s = math.cos(psi), math.sin(psi)
+    origin = (x + lx * c - ly * s, y + lx * s + ly * c)
     expected = _analytic_ranges(origin, psi, scan.angles, 4.0, 6.0)
     assert scan.ranges.shape == (181,)
     np.testing.assert_allclose(scan.ranges, expected, atol=1e-3)
