@@ -115,8 +115,11 @@ class Gains:
     """Controller gains and limits (SI units).
 
     Attributes:
-        K1: 2×2 diagonal, velocity-error gain (1/s). Default 2·I with K2 = I: the error
-            (E5) is critically damped with ω_n = 1 rad/s, ten times below the 10 Hz loop.
+        K1: 2×2 diagonal, velocity-error gain (1/s). Default 6·I with K2 = 9·I: the error
+            (E5) is critically damped with ω_n = 3 rad/s, about a tenth of the 10 Hz
+            loop's 31 rad/s Nyquist rate. ω_n = 1 rad/s (K1 = 2, K2 = 1) left 0.36 m RMS
+            on a 20 m indoor path on the twin even with θ̂ near θ; ω_n = 3 left 7 cm
+            (fixed θ̂) and 2 cm (adapting), measured in the MuJoCo twin.
         K2: 2×2 diagonal, position-error gain (1/s²).
         Q: 4×4 positive definite, of the Lyapunov equation A_Kᵀ P + P A_K = −Q.
         KA1_inv: 6×6 diagonal adaptation gain K_A1⁻¹ of Con = 1 (slow, large errors):
@@ -140,8 +143,8 @@ class Gains:
         accel_tau: low-pass time constant of the "difference" estimate (s).
     """
 
-    K1: np.ndarray = field(default_factory=lambda: _diag(2.0, 2.0))
-    K2: np.ndarray = field(default_factory=lambda: _diag(1.0, 1.0))
+    K1: np.ndarray = field(default_factory=lambda: _diag(6.0, 6.0))
+    K2: np.ndarray = field(default_factory=lambda: _diag(9.0, 9.0))
     Q: np.ndarray = field(default_factory=lambda: np.eye(4))
     KA1_inv: np.ndarray = field(default_factory=lambda: 20.0 * _adaptation_scale())
     KA2_inv: np.ndarray = field(default_factory=lambda: 200.0 * _adaptation_scale())
@@ -157,7 +160,7 @@ class Gains:
     du_max: float = 2.0
     dw_max: float = 4.0
     switching: bool = True
-    accel_source: str = "difference"
+    accel_source: str = "command"
     accel_tau: float = 0.2
 
     def A_K(self) -> np.ndarray:

@@ -97,10 +97,14 @@ def _two_trajectories(g: Gains, steps=600):
     chair = IdealChair(THETA_125KG, state=[0, 0, 0, 0, 0])
     peaks, finals = [], []
     t0 = 0.0
-    for p0, vel in ((np.array([0.0, 0.4]), np.array([0.3, 0.0])), (None, np.array([0.0, 0.3]))):
+    # Starting errors of 0.15 m: with the default K2 = 9 a 0.4 m error asks for more than
+    # du_max, the command is clipped, adaptation pauses (Gains doc) and both schemes show
+    # the same clipped peak; below the clip the peak is where the adaptation gain shows.
+    for p0, vel in ((np.array([0.0, 0.15]), np.array([0.3, 0.0])),
+                    (None, np.array([0.0, 0.3]))):
         c.new_trajectory()
         assert c.mode == 1
-        start = chair.state[:2] + np.array([0.4, 0.0]) if p0 is None else p0
+        start = chair.state[:2] + np.array([0.15, 0.0]) if p0 is None else p0
 
         def ref(t, start=start, vel=vel, t0=t0):
             return Reference(start + vel * (t - t0), vel.copy(), np.zeros(2))
@@ -159,7 +163,11 @@ def test_lyapunov_V_eT_does_not_grow_with_con3_and_exact_theta():
 
 
 def test_projection_keeps_theta1_theta2_above_floor():
-    g = Gains(theta0=THETA_125KG.copy())
+    # soft K so that these random references do not clip the command (which would pause
+    # the adaptation), and ν̇ from differences of the random speeds, which drive θ̂ hard
+    # enough to reach the floor: the projection must hold whatever drives it
+    g = Gains(theta0=THETA_125KG.copy(), K1=np.diag([2.0, 2.0]), K2=np.eye(2),
+              accel_source="difference")
     g.KA1_inv = g.KA2_inv = np.diag([50.0, 5.0, 0, 0, 0, 0])
     g.switching = False
     c = AdaptiveController(g)

@@ -72,7 +72,7 @@ class ChairParameters:
     # masses (kg)
     occupant_mass: float = 55.0
     occupant_x: float = 0.0094  # m, occupant's centre of mass ahead of the axle
-    occupant_gyration: float = 0.25  # m, yaw radius of gyration of a seated person
+    occupant_gyration: float = 0.27  # m, yaw radius of gyration of a seated person
     battery_mass: float = 25.0
     battery_x: float = -0.0154
     frame_mass: float = 30.0
@@ -90,7 +90,7 @@ class ChairParameters:
     current_limit: float = 60.0  # A
     # low-level PD speed servo (Martins et al. 2008); kDR = kDT d/2 (see module doc)
     kpt: float = 152.34  # V/(m/s)
-    kpr: float = 742.38  # V/(rad/s)
+    kpr: float = 772.0  # V/(rad/s)
     kdt: float = 5.0018  # V/(m/s²)
     # floor contact
     tyre_friction: float = 1.0
@@ -191,7 +191,7 @@ def chair_mjcf(p: ChairParameters = ChairParameters(), name: str = "wheelchair")
         wheels.append(f"""
       <body name="wheel_{side}" pos="0 {_f(y)} 0">
         <joint name="wheel_{side}" class="drive"/>
-        <geom class="tyre" type="sphere" size="{_f(r)}" mass="{_f(p.wheel_mass)}"/>
+        <geom class="tyre" type="ellipsoid" size="{_f(r)} 0.03 {_f(r)}" mass="{_f(p.wheel_mass)}"/>
         <geom class="visual" type="cylinder" size="{_f(r)} 0.03" zaxis="0 1 0" rgba="{rgba}"/>
         <geom class="visual" type="cylinder" size="{_f(r * 0.55)} 0.032" zaxis="0 1 0" rgba="0.7 0.7 0.72 1"/>
       </body>""")

@@ -225,6 +225,19 @@ class Twin:
             best = min(best, dist)
         return best if best < CLEARANCE_RADIUS else math.inf
 
+    def obstacle_outlines(self) -> list[np.ndarray]:
+        """(4, 2) world outlines of the static box obstacles (walls, furniture), for plots."""
+        m, d = self.model, self.data
+        out = []
+        for g in self._obstacles:
+            if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX or m.geom_bodyid[g] != 0:
+                continue
+            sx, sy = m.geom_size[g][:2]
+            rot = d.geom_xmat[g].reshape(3, 3)[:2, :2]
+            local = np.array([[-sx, -sy], [sx, -sy], [sx, sy], [-sx, sy]])
+            out.append(d.geom_xpos[g][:2] + local @ rot.T)
+        return out
+
     # ------------------------------------------------------------------ helpers
     def _near_obstacle(self) -> bool:
         """Cheap bound: could the chair touch an obstacle within the next period?

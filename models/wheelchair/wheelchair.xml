@@ -10,7 +10,7 @@
     <numeric name="width" data="0.62"/>
     <numeric name="footprint" data="-0.25 0.75"/>
     <numeric name="motor" data="3 1 1 0.6513 0 60"/>
-    <numeric name="servo" data="152.34 742.38 5.0018 1.35049"/>
+    <numeric name="servo" data="152.34 772 5.0018 1.35049"/>
   </custom>
   <default>
     <default class="wheelchair">
@@ -50,7 +50,7 @@
       <geom name="antitip_left" class="tyre" type="sphere" size="0.03" pos="-0.23 0.2 -0.12" mass="0.2" friction="0.3 0.005 0.0001"/>
       <geom name="antitip_right" class="tyre" type="sphere" size="0.03" pos="-0.23 -0.2 -0.12" mass="0.2" friction="0.3 0.005 0.0001"/>
       <body name="occupant" pos="0.0094 0 0.55">
-        <inertial pos="0 0 0" mass="55" diaginertia="3.1625 3.7125 3.4375"/>
+        <inertial pos="0 0 0" mass="55" diaginertia="3.5057 4.0557 4.0095"/>
         <geom class="visual" type="capsule" size="0.16 0.22" pos="-0.1 0 0.3" rgba="0.85 0.65 0.5 1"/>
         <geom class="visual" type="capsule" size="0.08 0.2" pos="0.15 0.1 0" zaxis="1 0 0" rgba="0.3 0.3 0.5 1"/>
         <geom class="visual" type="capsule" size="0.08 0.2" pos="0.15 -0.1 0" zaxis="1 0 0" rgba="0.3 0.3 0.5 1"/>
@@ -58,13 +58,13 @@
       </body>
       <body name="wheel_right" pos="0 -0.27 0">
         <joint name="wheel_right" class="drive"/>
-        <geom class="tyre" type="sphere" size="0.17" mass="4"/>
+        <geom class="tyre" type="ellipsoid" size="0.17 0.03 0.17" mass="4"/>
         <geom class="visual" type="cylinder" size="0.17 0.03" zaxis="0 1 0" rgba="0.1 0.1 0.1 1"/>
         <geom class="visual" type="cylinder" size="0.0935 0.032" zaxis="0 1 0" rgba="0.7 0.7 0.72 1"/>
       </body>
       <body name="wheel_left" pos="0 0.27 0">
         <joint name="wheel_left" class="drive"/>
-        <geom class="tyre" type="sphere" size="0.17" mass="4"/>
+        <geom class="tyre" type="ellipsoid" size="0.17 0.03 0.17" mass="4"/>
         <geom class="visual" type="cylinder" size="0.17 0.03" zaxis="0 1 0" rgba="0.1 0.1 0.1 1"/>
         <geom class="visual" type="cylinder" size="0.0935 0.032" zaxis="0 1 0" rgba="0.7 0.7 0.72 1"/>
       </body>
@@ -102,6 +102,6 @@
   </tendon>
   <actuator>
     <general name="u_ref" tendon="u" gainprm="597.412" biastype="affine" biasprm="0 0 -620.48" forcerange="-705.882 705.882" ctrlrange="-2 2"/>
-    <general name="w_ref" tendon="w" gainprm="786.049" biastype="affine" biasprm="0 0 -787.731" forcerange="-190.588 190.588" ctrlrange="-3 3"/>
+    <general name="w_ref" tendon="w" gainprm="817.412" biastype="affine" biasprm="0 0 -819.093" forcerange="-190.588 190.588" ctrlrange="-3 3"/>
   </actuator>
 </mujoco>

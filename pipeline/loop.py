@@ -1,0 +1,310 @@
+"""The closed loop at 0.1 s: twin → scan → features/doorway → SLAM → planner → controller.
+
+:class:`DoorCrossing` is the pipeline as it would run on the chair: it sees the laser scan
+and the encoders, nothing else (paper Fig. 1). Its phases:
+
+``search``  no doorway yet: turn slowly in place (up to one turn) looking for one;
+``track``   a doorway is in the SLAM state; follow the planned trajectory with the
+            switching adaptive controller, replanning without stopping each time the
+            chair reaches the node nearest to it (paper §II-C);
+``wait``    the planner reports the doorway blocked (a person in it) or something is
+            right in front of the chair: brake, keep replanning, give up after
+            ``blocked_timeout`` seconds;
+``done``    the trajectory ended behind the doorway and the chair stopped.
+
+:func:`run_scenario` runs a pipeline against a :class:`twin.sim.Twin`, records what both
+sides did, and judges the run with :mod:`pipeline.metrics` (which alone reads the truth).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeline.control import AdaptiveController, Gains, Reference
+from pipeline.doorway import DoorParams, Doorway, detect
+from pipeline.features import FeatureParams, Features, extract
+from pipeline.localization import OdometryLocalizer, chair_to_global
+from pipeline.metrics import Metrics, Sample, compute
+from pipeline.planner import FrontierPlanner, Path, PlannerParams
+from pipeline.trajectory import Limits
+from twin.observation import Observation, Scan
+
+DT = 0.1
+
+
+@dataclass
+class LoopConfig:
+    """Settings of the whole pipeline (each stage's own dataclass inside)."""
+
+    gains: Gains = field(default_factory=Gains)
+    limits: Limits = field(default_factory=Limits)
+    planner: PlannerParams = field(default_factory=lambda: PlannerParams(beyond=1.4))
+    features: FeatureParams = field(default_factory=FeatureParams)
+    door: DoorParams = field(default_factory=DoorParams)
+    localization: str = "slam"  # "slam" (paper §II-D) or "odometry" (encoders only)
+    search_turn_rate: float = 0.35  # rad/s while looking for a doorway
+    blocked_timeout: float = 30.0  # s
+    replan_tol: float = 0.1  # m: "reached the closest node" (paper §II-C)
+    stop_replanning_within: float = 1.2  # m of the door: the last plan carries it through
+    lookahead: float = 1.0  # s of the trajectory the footprint must find free
+    footprint_margin: float = 0.03  # m around the footprint in that check
+
+
+@dataclass
+class Snapshot:
+    """What the pipeline believes after a step (for views, plots and metrics)."""
+
+    t: float
+    phase: str
+    pose: np.ndarray | None  # axle (x, y, ψ), global frame
+    pose_cov: np.ndarray | None
+    door: np.ndarray | None
+    door_cov: np.ndarray | None
+    h_d: np.ndarray | None
+    mode: int
+    theta_hat: np.ndarray
+
+
+class DoorCrossing:
+    """The autonomy pipeline of the paper, stepped once per control period."""
+
+    def __init__(self, chair, config: LoopConfig | None = None) -> None:
+        self.chair = chair
+        self.config = cfg = config or LoopConfig()
+        cfg.planner.a = chair.control_point
+        cfg.planner.chair_width = chair.width
+        cfg.door = DoorParams(**{**cfg.door.__dict__, "chair_width": chair.width})
+        self.planner = FrontierPlanner(cfg.planner, cfg.limits)
+        self.controller = AdaptiveController(cfg.gains, a=chair.control_point)
+        self.localizer = self._make_localizer()
+        self.phase = "search"
+        self.path: Path | None = None
+        self.plans: list[Path] = []
+        self.features: Features | None = None
+        self.doorway: Doorway | None = None
+        self.detected_at: float | None = None
+        self.blocked_since: float | None = None
+        self.result = "running"
+        self._searched = 0.0
+        self._last_cmd = (0.0, 0.0)
+        self._door_normal: np.ndarray | None = None
+
+    def _make_localizer(self):
+        if self.config.localization == "odometry":
+            return OdometryLocalizer()
+        from pipeline.slam import Slam, SlamParams
+
+        return Slam(SlamParams())
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def started(self) -> bool:
+        return self.detected_at is not None
+
+    def pose_h(self) -> np.ndarray:
+        x, y, psi = self.localizer.pose
+        a = self.chair.control_point
+        return np.array([x + a * math.cos(psi), y + a * math.sin(psi), psi])
+
+    def snapshot(self, t: float) -> Snapshot:
+        started = self.started
+        traj = self.path.trajectory if self.path is not None else None
+        return Snapshot(
+            t, self.phase,
+            self.localizer.pose.copy() if started else None,
+            np.asarray(self.localizer.pose_cov).copy() if started else None,
+            np.asarray(self.localizer.door).copy() if started else None,
+            np.asarray(self.localizer.door_cov).copy() if started else None,
+            traj.state(t).h if (traj is not None and self.phase == "track") else None,
+            self.controller.mode, self.controller.theta_hat.copy(),
+        )
+
+    # ------------------------------------------------------------------ the step
+    def step(self, obs: Observation) -> tuple[float, float]:
+        """Commands (u_ref, ω_ref) for the next period from this observation."""
+        t = obs.t
+        enc = obs.encoders
+        scan = obs.scan
+        cfg = self.config
+        if self.started:
+            self.localizer.predict(enc.u, enc.w, DT)
+        feats = extract(scan, cfg.features) if scan is not None else None
+        door = detect(scan, feats, cfg.door) if feats is not None else None
+        self.features, self.doorway = feats, door
+        if not self.started:
+            if door is None:
+                return self._search()
+            self.localizer.start(feats, door)
+            self.detected_at = t
+            self._door_normal = np.asarray(door.normal, float)
+            self.phase = "track"
+        else:
+            self.localizer.update(feats, door)
+        if self.phase == "done":
+            return self._command(0.0, 0.0)
+        pose_h = self.pose_h()
+        door_g = np.asarray(self.localizer.door, float)
+        normal_g = self._normal_global()
+        to_door = float((pose_h[:2] - door_g) @ normal_g)  # < 0 before the door line
+        dist = float(np.hypot(*(pose_h[:2] - door_g)))
+
+        obstacle = scan is not None and self._path_obstructed(scan, t)
+        need_plan = self.path is None or self.path.blocked or self.path.trajectory is None
+        if not need_plan and dist > cfg.stop_replanning_within and to_door < 0:
+            need_plan = self.path.reached_first_node(pose_h[:2], cfg.replan_tol)
+        if need_plan and scan is not None and (dist > cfg.stop_replanning_within or
+                                               self.path is None or self.path.blocked):
+            self._plan(scan, pose_h, door_g, normal_g, t)
+        if obstacle or self.path is None or self.path.blocked:
+            return self._wait(t, "obstacle ahead" if obstacle else self.path.reason)
+        self.blocked_since = None
+        self.phase = "track"
+        traj = self.path.trajectory
+        ref = traj.state(t)
+        if traj.done(t) and abs(enc.u) < 0.03 and to_door > 0:
+            self.phase = "done"
+            self.result = "crossed"
+            return self._command(0.0, 0.0)
+        u_ref, w_ref = self.controller.command(t, pose_h, enc.u, enc.w,
+                                               Reference(ref.h, ref.dh, ref.ddh), DT)
+        return self._command(u_ref, w_ref)
+
+    def _normal_global(self) -> np.ndarray:
+        return self._door_normal  # the global frame is the chair frame at detection
+
+    def _plan(self, scan: Scan, pose_h, door_g, normal_g, t: float) -> None:
+        moving = self.path is not None and self.path.trajectory is not None and \
+            not self.path.blocked and self.phase == "track"
+        start = self.path.trajectory.state(t) if moving else None
+        path = self.planner.plan(scan, pose_h, door_g, door_normal=normal_g, start=start, t0=t)
+        self.path = path
+        self.plans.append(path)
+        if not path.blocked:
+            self.controller.new_trajectory()
+
+    def _path_obstructed(self, scan: Scan, t: float) -> bool:
+        """Would the footprint, following the trajectory for ``lookahead`` s, meet a return?
+
+        The chair's footprint (grown by ``footprint_margin``) is placed along the desired
+        trajectory at 0.25 s steps, heading along the desired velocity; any laser return
+        inside it means brake and replan — the planner's clearance was computed on an
+        older scan, and people move.
+        """
+        if self.path is None or self.path.trajectory is None:
+            return False
+        cfg = self.config
+        pose = self.localizer.pose
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        local = scan.points() + np.asarray(scan.mount)
+        pts = pose[:2] + local @ np.array([[c, s], [-s, c]])
+        rear, front = -self.chair.footprint[0], self.chair.footprint[1]
+        half = self.chair.width / 2 + cfg.footprint_margin
+        a = self.chair.control_point
+        traj = self.path.trajectory
+        for tau in np.arange(0.0, cfg.lookahead + 1e-9, 0.25):
+            st = traj.state(t + tau)
+            speed = float(np.hypot(*st.dh))
+            heading = math.atan2(st.dh[1], st.dh[0]) if speed > 0.05 else pose[2]
+            ch, sh = math.cos(heading), math.sin(heading)
+            axle = st.h - a * np.array([ch, sh])
+            rel = (pts - axle) @ np.array([[ch, -sh], [sh, ch]])
+            inside = (rel[:, 0] > -rear) & (rel[:, 0] < front + cfg.footprint_margin) & \
+                (np.abs(rel[:, 1]) < half)
+            if inside.any():
+                return True
+        return False
+
+    def _search(self) -> tuple[float, float]:
+        self.phase = "search"
+        self._searched += self.config.search_turn_rate * DT
+        if self._searched > 2 * math.pi:
+            self.result = "no door"
+            self.phase = "done"
+            return self._command(0.0, 0.0)
+        return self._command(0.0, self.config.search_turn_rate)
+
+    def _wait(self, t: float, reason: str) -> tuple[float, float]:
+        self.phase = "wait"
+        self.path = None if reason == "obstacle ahead" else self.path
+        if self.blocked_since is None:
+            self.blocked_since = t
+        if t - self.blocked_since > self.config.blocked_timeout:
+            self.result = "blocked"
+            self.phase = "done"
+        return self._command(0.0, 0.0)
+
+    def _command(self, u_ref: float, w_ref: float) -> tuple[float, float]:
+        self._last_cmd = (float(u_ref), float(w_ref))
+        return self._last_cmd
+
+
+@dataclass
+class RunResult:
+    """A judged run: metrics, the recorded samples and what the pipeline believed."""
+
+    metrics: Metrics
+    samples: list[Sample]
+    snapshots: list[Snapshot]
+    pipeline: DoorCrossing
+    frame: np.ndarray | None  # true axle pose at door detection (the SLAM frame)
+    scenario: object
+    walls: list[np.ndarray]  # true obstacle outlines (world), for plots
+
+
+def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None = None,
+                 chair_override=None, log=None, progress: Callable[[float], None] | None = None,
+                 on_step: Callable | None = None, settle: float = 1.0) -> RunResult:
+    """Run the pipeline against the twin until it is done or the time limit passes.
+
+    Args:
+        scenario: a :class:`twin.scenario.Scenario`.
+        seed: the twin's noise seed (default: the scenario's).
+        config: pipeline settings.
+        log: a :class:`twin.logs.LogWriter` to log commands, encoders, scans, truth.
+        progress: called with the fraction of the time limit done.
+        on_step: called as ``on_step(twin, pipeline, sample)`` after every period
+            (the meshcat view and the recorder hook in here).
+        settle: seconds to keep simulating (commands 0) after the pipeline is done.
+    """
+    from twin.sim import Twin
+
+    tw = Twin(scenario, seed=seed)
+    pipe = DoorCrossing(tw.chair, config)
+    obs = tw.reset()
+    samples: list[Sample] = []
+    snaps: list[Snapshot] = []
+    frame = None
+    done_at = None
+    limit = scenario.time_limit
+    while tw.time < limit - 1e-9:
+        u_ref, w_ref = pipe.step(obs)
+        truth = tw.truth()
+        if frame is None and pipe.detected_at is not None:
+            frame = truth.axle.copy()
+        snap = pipe.snapshot(obs.t)
+        sample = Sample(truth.t, truth.axle, truth.h, truth.u, truth.w, truth.contacts,
+                        truth.clearance, pipe.phase, u_ref, w_ref, snap.pose, snap.pose_cov,
+                        snap.h_d, snap.mode, truth.person)
+        samples.append(sample)
+        snaps.append(snap)
+        if log is not None:
+            log.write(obs.t, u_ref, w_ref, obs.encoders, obs.scan, truth)
+        if on_step is not None:
+            on_step(tw, pipe, sample)
+        if progress is not None and len(samples) % 10 == 0:
+            progress(tw.time / limit)
+        if pipe.phase == "done":
+            done_at = done_at if done_at is not None else tw.time
+            if tw.time - done_at >= settle:
+                break
+        obs = tw.step(u_ref, w_ref)
+    result = pipe.result if pipe.result != "running" else "timeout"
+    metrics = compute(samples, scenario.door, tw.chair, result=result,
+                      theta_hat=pipe.controller.theta_hat, frame=frame, dt=DT)
+    if progress is not None:
+        progress(1.0)
+    return RunResult(metrics, samples, snaps, pipe, frame, scenario, tw.obstacle_outlines())

@@ -1,0 +1,149 @@
+"""Metrics of a closed-loop run, from ground truth (paper §III; issue 5 item 3).
+
+This is the one place in ``pipeline/`` that reads the twin's ground truth — after the
+run, to judge it. Nothing here feeds back into the pipeline.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Sample:
+    """One control period, as recorded by the runner."""
+
+    t: float
+    axle: np.ndarray  # true (x, y, ψ)
+    h: np.ndarray  # true h (x, y)
+    u: float
+    w: float
+    contacts: tuple[str, ...]
+    clearance: float
+    phase: str
+    u_ref: float
+    w_ref: float
+    est_axle: np.ndarray | None = None  # SLAM pose (global frame)
+    est_cov: np.ndarray | None = None
+    h_d: np.ndarray | None = None  # desired h (global frame)
+    mode: int = 0
+    person: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+
+@dataclass
+class Metrics:
+    """What ``wheelchair-twin run --json`` reports (SI units)."""
+
+    crossed: bool
+    collision: bool
+    blocked: bool
+    result: str
+    min_clearance_m: float
+    time_s: float
+    rms_tracking_m: float
+    peak_accel_mps2: float
+    peak_jerk_mps3: float
+    peak_yaw_accel_radps2: float
+    peak_speed_near_door_mps: float
+    theta_hat: list[float]
+    slam_error_at_door_m: float
+    slam_heading_error_at_door_deg: float
+    nees_mean: float
+    contacts: list[str]
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        for k, v in d.items():
+            if isinstance(v, float) and not math.isfinite(v):
+                d[k] = None
+        return d
+
+
+def footprint_corners(axle: np.ndarray, rear: float, front: float, width: float) -> np.ndarray:
+    """(4, 2) world corners of the chair's footprint rectangle."""
+    x, y, psi = axle
+    c, s = math.cos(psi), math.sin(psi)
+    local = np.array([[-rear, -width / 2], [-rear, width / 2], [front, width / 2],
+                      [front, -width / 2]])
+    return np.array([x, y]) + local @ np.array([[c, s], [-s, c]])
+
+
+def align(est: np.ndarray, frame: np.ndarray) -> np.ndarray:
+    """A global-frame pose ``est`` in the world, the global frame being ``frame`` (world)."""
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    return np.array([frame[0] + c * est[0] - s * est[1], frame[1] + s * est[0] + c * est[1],
+                     math.remainder(frame[2] + est[2], 2 * math.pi)])
+
+
+def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.ndarray,
+            frame: np.ndarray | None, dt: float = 0.1, beyond_limit: float = 1.5) -> Metrics:
+    """Judge a run. ``door`` is the scenario's true door (metrics only), ``chair`` the
+    :class:`twin.sim.ChairGeometry`, ``frame`` the true axle pose at door detection."""
+    t = np.array([s.t for s in samples])
+    contacts = sorted({c for s in samples for c in s.contacts})
+    clearance = min((s.clearance for s in samples), default=math.inf)
+    rear, front = -chair.footprint[0], chair.footprint[1]
+    crossed = False
+    time_s = float(t[-1]) if len(t) else 0.0
+    if door is not None and samples:
+        last = samples[-1]
+        corners = footprint_corners(last.axle, rear, front, chair.width)
+        past = (corners - door.jambs[0]) @ door.normal
+        stopped = abs(last.u) < 0.05 and abs(last.w) < 0.1
+        crossed = bool(past.min() > door.wall_thickness and past.min() <= door.wall_thickness
+                       + beyond_limit and stopped)
+    # true kinematics at the control period
+    vel = np.array([[s.u, s.w] for s in samples]) if samples else np.zeros((0, 2))
+    xy = np.array([s.axle[:2] for s in samples]) if samples else np.zeros((0, 2))
+    if len(xy) >= 3:
+        v_world = np.gradient(xy, dt, axis=0)
+        acc = np.gradient(v_world, dt, axis=0)
+        jerk = np.gradient(acc, dt, axis=0)
+        peak_acc = float(np.max(np.hypot(*acc.T)))
+        peak_jerk = float(np.max(np.hypot(*jerk.T)))
+        peak_yaw = float(np.max(np.abs(np.gradient(vel[:, 1], dt))))
+    else:
+        peak_acc = peak_jerk = peak_yaw = 0.0
+    near = [abs(s.u) for s in samples if door is not None
+            and np.hypot(*(s.h - door.midpoint)) < 1.0]
+    # tracking (what the controller achieves on its own estimate) and SLAM errors
+    track = [np.hypot(*(s.h_d - _h(s.est_axle, chair.control_point)))
+             for s in samples if s.h_d is not None and s.est_axle is not None]
+    err_at_door = head_at_door = math.nan
+    nees = []
+    if frame is not None:
+        for s in samples:
+            if s.est_axle is None:
+                continue
+            world = align(s.est_axle, frame)
+            e = np.array([*(s.axle[:2] - world[:2]), math.remainder(s.axle[2] - world[2],
+                                                                     2 * math.pi)])
+            if s.est_cov is not None and np.all(np.isfinite(s.est_cov)):
+                # covariance in the global frame → world: rotate the position block
+                c, sn = math.cos(frame[2]), math.sin(frame[2])
+                R = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]])
+                P = R @ s.est_cov @ R.T
+                if np.linalg.det(P) > 0:
+                    nees.append(float(e @ np.linalg.solve(P, e)))
+            if door is not None and math.isnan(err_at_door):
+                if (s.h - door.jambs[0]) @ door.normal >= 0.0:
+                    err_at_door = float(np.hypot(*e[:2]))
+                    head_at_door = math.degrees(abs(e[2]))
+    return Metrics(
+        crossed=crossed and not contacts, collision=bool(contacts),
+        blocked=result == "blocked", result=result,
+        min_clearance_m=float(clearance), time_s=time_s,
+        rms_tracking_m=float(np.sqrt(np.mean(np.square(track)))) if track else math.nan,
+        peak_accel_mps2=peak_acc, peak_jerk_mps3=peak_jerk, peak_yaw_accel_radps2=peak_yaw,
+        peak_speed_near_door_mps=float(max(near, default=0.0)),
+        theta_hat=[float(v) for v in theta_hat],
+        slam_error_at_door_m=err_at_door, slam_heading_error_at_door_deg=head_at_door,
+        nees_mean=float(np.mean(nees)) if nees else math.nan, contacts=contacts,
+    )
+
+
+def _h(axle: np.ndarray, a: float) -> np.ndarray:
+    return np.asarray(axle[:2]) + a * np.array([math.cos(axle[2]), math.sin(axle[2])])
