@@ -27,10 +27,10 @@ import numpy as np
 from pipeline.control import AdaptiveController, Gains, Reference
 from pipeline.doorway import DoorParams, Doorway, detect
 from pipeline.features import FeatureParams, Features, extract
-from pipeline.localization import OdometryLocalizer, chair_to_global
+from pipeline.localization import OdometryLocalizer
 from pipeline.metrics import Metrics, Sample, compute
 from pipeline.planner import FrontierPlanner, Path, PlannerParams
-from pipeline.trajectory import Limits
+from pipeline.trajectory import DesiredState, Limits
 from twin.observation import Observation, Scan
 
 DT = 0.1
@@ -42,7 +42,7 @@ class LoopConfig:
 
     gains: Gains = field(default_factory=Gains)
     limits: Limits = field(default_factory=Limits)
-    planner: PlannerParams = field(default_factory=lambda: PlannerParams(beyond=1.4))
+    planner: PlannerParams = field(default_factory=lambda: PlannerParams(beyond=1.4, approach=1.6))
     features: FeatureParams = field(default_factory=FeatureParams)
     door: DoorParams = field(default_factory=DoorParams)
     localization: str = "slam"  # "slam" (paper §II-D) or "odometry" (encoders only)
@@ -50,8 +50,9 @@ class LoopConfig:
     blocked_timeout: float = 30.0  # s
     replan_tol: float = 0.1  # m: "reached the closest node" (paper §II-C)
     stop_replanning_within: float = 1.2  # m of the door: the last plan carries it through
-    lookahead: float = 1.0  # s of the trajectory the footprint must find free
+    lookahead: float = 0.5  # s of motion the footprint must find free
     footprint_margin: float = 0.03  # m around the footprint in that check
+    stop_decel: float = 0.6  # m/s² of commanded speed while stopping for a blocked door
 
 
 @dataclass
@@ -128,6 +129,7 @@ class DoorCrossing:
         """Commands (u_ref, ω_ref) for the next period from this observation."""
         t = obs.t
         enc = obs.encoders
+        self._measured = (enc.u, enc.w)
         scan = obs.scan
         cfg = self.config
         if self.started:
@@ -152,7 +154,7 @@ class DoorCrossing:
         to_door = float((pose_h[:2] - door_g) @ normal_g)  # < 0 before the door line
         dist = float(np.hypot(*(pose_h[:2] - door_g)))
 
-        obstacle = scan is not None and self._path_obstructed(scan, t)
+        obstacle = scan is not None and self._path_obstructed(scan, enc.u, enc.w)
         need_plan = self.path is None or self.path.blocked or self.path.trajectory is None
         if not need_plan and dist > cfg.stop_replanning_within and to_door < 0:
             need_plan = self.path.reached_first_node(pose_h[:2], cfg.replan_tol)
@@ -179,41 +181,42 @@ class DoorCrossing:
     def _plan(self, scan: Scan, pose_h, door_g, normal_g, t: float) -> None:
         moving = self.path is not None and self.path.trajectory is not None and \
             not self.path.blocked and self.phase == "track"
-        start = self.path.trajectory.state(t) if moving else None
+        if moving:
+            start = self.path.trajectory.state(t)
+        else:  # after a stop: from where the chair is and how it moves now
+            from pipeline.control import J_matrix
+
+            start = DesiredState(t, pose_h[:2].copy(), J_matrix(pose_h[2], self.chair.control_point)
+                                 @ np.array(self._measured), np.zeros(2))
         path = self.planner.plan(scan, pose_h, door_g, door_normal=normal_g, start=start, t0=t)
         self.path = path
         self.plans.append(path)
         if not path.blocked:
             self.controller.new_trajectory()
 
-    def _path_obstructed(self, scan: Scan, t: float) -> bool:
-        """Would the footprint, following the trajectory for ``lookahead`` s, meet a return?
+    def _path_obstructed(self, scan: Scan, u: float, w: float) -> bool:
+        """Is a laser return inside the footprint now or where it will be in ``lookahead``?
 
-        The chair's footprint (grown by ``footprint_margin``) is placed along the desired
-        trajectory at 0.25 s steps, heading along the desired velocity; any laser return
-        inside it means brake and replan — the planner's clearance was computed on an
-        older scan, and people move.
+        The footprint (grown by ``footprint_margin``) is placed at the estimated pose and
+        then moved along the measured (u, ω) for ``lookahead`` seconds at 0.25 s steps. A
+        return inside means brake: the planner checked its spline on an older scan, and
+        people move.
         """
-        if self.path is None or self.path.trajectory is None:
-            return False
         cfg = self.config
-        pose = self.localizer.pose
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        local = scan.points() + np.asarray(scan.mount)
-        pts = pose[:2] + local @ np.array([[c, s], [-s, c]])
+        pts = scan.points() + np.asarray(scan.mount)  # chair frame at the current pose
         rear, front = -self.chair.footprint[0], self.chair.footprint[1]
         half = self.chair.width / 2 + cfg.footprint_margin
-        a = self.chair.control_point
-        traj = self.path.trajectory
         for tau in np.arange(0.0, cfg.lookahead + 1e-9, 0.25):
-            st = traj.state(t + tau)
-            speed = float(np.hypot(*st.dh))
-            heading = math.atan2(st.dh[1], st.dh[0]) if speed > 0.05 else pose[2]
-            ch, sh = math.cos(heading), math.sin(heading)
-            axle = st.h - a * np.array([ch, sh])
-            rel = (pts - axle) @ np.array([[ch, -sh], [sh, ch]])
-            inside = (rel[:, 0] > -rear) & (rel[:, 0] < front + cfg.footprint_margin) & \
-                (np.abs(rel[:, 1]) < half)
+            dpsi = w * tau
+            if abs(w) > 1e-6:
+                dx = u / w * math.sin(dpsi)
+                dy = u / w * (1 - math.cos(dpsi))
+            else:
+                dx, dy = u * tau, 0.0
+            cp, sp = math.cos(dpsi), math.sin(dpsi)
+            rel = (pts - (dx, dy)) @ np.array([[cp, -sp], [sp, cp]])
+            inside = (rel[:, 0] > -rear - cfg.footprint_margin) & \
+                (rel[:, 0] < front + cfg.footprint_margin) & (np.abs(rel[:, 1]) < half)
             if inside.any():
                 return True
         return False
@@ -228,14 +231,24 @@ class DoorCrossing:
         return self._command(0.0, self.config.search_turn_rate)
 
     def _wait(self, t: float, reason: str) -> tuple[float, float]:
+        """Stop and wait: gently (``stop_decel``) for a blocked doorway, at once for an
+        obstacle in the footprint's way."""
         self.phase = "wait"
-        self.path = None if reason == "obstacle ahead" else self.path
+        urgent = reason == "obstacle ahead"
+        if urgent:
+            self.path = None
         if self.blocked_since is None:
             self.blocked_since = t
         if t - self.blocked_since > self.config.blocked_timeout:
             self.result = "blocked"
             self.phase = "done"
-        return self._command(0.0, 0.0)
+        if urgent:
+            return self._command(0.0, 0.0)
+        du = self.config.stop_decel * DT
+        u_last, w_last = self._last_cmd
+        u = math.copysign(max(0.0, abs(u_last) - du), u_last)
+        w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
+        return self._command(u, w)
 
     def _command(self, u_ref: float, w_ref: float) -> tuple[float, float]:
         self._last_cmd = (float(u_ref), float(w_ref))

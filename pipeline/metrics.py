@@ -95,15 +95,14 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
         stopped = abs(last.u) < 0.05 and abs(last.w) < 0.1
         crossed = bool(past.min() > door.wall_thickness and past.min() <= door.wall_thickness
                        + beyond_limit and stopped)
-    # true kinematics at the control period
+    # true kinematics at the control period: linear (forward) acceleration and jerk from
+    # the true forward speed, central differences on the 10 Hz grid
     vel = np.array([[s.u, s.w] for s in samples]) if samples else np.zeros((0, 2))
-    xy = np.array([s.axle[:2] for s in samples]) if samples else np.zeros((0, 2))
-    if len(xy) >= 3:
-        v_world = np.gradient(xy, dt, axis=0)
-        acc = np.gradient(v_world, dt, axis=0)
-        jerk = np.gradient(acc, dt, axis=0)
-        peak_acc = float(np.max(np.hypot(*acc.T)))
-        peak_jerk = float(np.max(np.hypot(*jerk.T)))
+    if len(vel) >= 3:
+        acc = np.gradient(vel[:, 0], dt)
+        jerk = np.gradient(acc, dt)
+        peak_acc = float(np.max(np.abs(acc)))
+        peak_jerk = float(np.max(np.abs(jerk)))
         peak_yaw = float(np.max(np.abs(np.gradient(vel[:, 1], dt))))
     else:
         peak_acc = peak_jerk = peak_yaw = 0.0
