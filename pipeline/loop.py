@@ -46,6 +46,7 @@ class LoopConfig:
     features: FeatureParams = field(default_factory=FeatureParams)
     door: DoorParams = field(default_factory=DoorParams)
     localization: str = "slam"  # "slam" (paper §II-D) or "odometry" (encoders only)
+    adapt: bool = True  # adaptation of θ̂ on (paper §II-E 3) or off (fixed θ̂0)
     search_turn_rate: float = 0.35  # rad/s while looking for a doorway
     blocked_timeout: float = 30.0  # s
     replan_tol: float = 0.1  # m: "reached the closest node" (paper §II-C)
@@ -81,6 +82,7 @@ class DoorCrossing:
         cfg.door = DoorParams(**{**cfg.door.__dict__, "chair_width": chair.width})
         self.planner = FrontierPlanner(cfg.planner, cfg.limits)
         self.controller = AdaptiveController(cfg.gains, a=chair.control_point)
+        self.controller.adapt = cfg.adapt
         self.localizer = self._make_localizer()
         self.phase = "search"
         self.path: Path | None = None
