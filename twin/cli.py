@@ -24,6 +24,8 @@ COMMAND_MODULES = (
     "twin.commands",
     "identification.cli",
     "pipeline.cli",
+    "pipeline.cli_view",
+    "pipeline.cli_validate",
 )
 
 

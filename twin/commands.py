@@ -20,6 +20,8 @@ BENCH_MODULES = (
     "pipeline.bench_perception",
     "pipeline.bench_control",
     "pipeline.bench_loop",
+    "pipeline.bench_view",
+    "pipeline.bench_sweep",
 )
 
 
