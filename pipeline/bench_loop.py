@@ -1,0 +1,43 @@
+"""Closed-loop throughput next to the bare physics of the same scene, in one run.
+
+``loop_rtf``: the whole pipeline (scan, features, doorway, SLAM, planner, controller)
+against the twin on ``door-middle``; ``physics_rtf``: ``mj_step`` alone on the same
+compiled model for the same simulated time. Both on one core, in paired blocks.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import mujoco
+
+from pipeline.loop import DT, DoorCrossing, LoopConfig
+from twin.scenario import load
+from twin.sim import Twin
+
+
+def run(repeats: int = 3) -> dict:
+    sc = load("door-middle")
+    loop, phys, ratio = [], [], []
+    for _ in range(repeats):
+        tw = Twin(sc, seed=0)
+        pipe = DoorCrossing(tw.chair, LoopConfig())
+        obs = tw.reset()
+        t0 = time.perf_counter()
+        while pipe.phase != "done" and tw.time < sc.time_limit:
+            obs = tw.step(*pipe.step(obs))
+        wall = time.perf_counter() - t0
+        sim = tw.time
+        tw.reset()
+        steps = tw._steps_per_period
+        t0 = time.perf_counter()
+        for _k in range(int(round(sim / DT))):
+            tw.data.ctrl[:] = (0.3, 0.0)
+            mujoco.mj_step(tw.model, tw.data, steps)
+        pwall = time.perf_counter() - t0
+        loop.append(sim / wall)
+        phys.append(sim / pwall)
+        ratio.append(pwall / wall)
+    return {"loop_rtf": statistics.median(loop), "physics_rtf": statistics.median(phys),
+            "loop_over_physics": statistics.median(ratio)}
