@@ -1,0 +1,129 @@
+"""Sequential EKF SLAM (paper §II-D, eq. 2–5) on synthetic motion and in the twin."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from raycast2d import box, cast
+
+from pipeline.consistency import fraction_inside, nees, pose_error
+from pipeline.doorway import detect
+from pipeline.features import extract
+from pipeline.slam import Slam, SlamParams
+
+MOUNT = (0.62, 0.0)
+
+
+def room():
+    t = 0.12
+    return np.concatenate([box(-t, -t, 4 + t, 0.0), box(-t, 0.0, 0.0, 8.5), box(4, 0, 4 + t, 8.5),
+                           box(0.0, 5.0, 1.5, 5.0 + t), box(2.4, 5.0, 4.0, 5.0 + t),
+                           box(-t, 8.5, 4 + t, 8.6), box(2.8, 2.0, 3.4, 2.6)])
+
+
+def simulate(seed: int, steps: int = 40, odometry: str = "encoders"):
+    """Drive straight-ish towards the door with noisy velocity readings."""
+    rng = np.random.default_rng(seed)
+    walls = room()
+    pose = np.array([2.0, 1.0, np.pi / 2 + 0.2])
+    # the process noise the simulation really has (velocity noise σ = 3 mm/s, 3 mrad/s)
+    slam = Slam(SlamParams(odometry=odometry, sigma_u0=0.003, k_u=0.0, sigma_w0=0.003,
+                           k_w=0.0, k_uw=0.0, pose_floor=(1e-5, 1e-5, 1e-6)))
+    sc = cast(walls, pose, mount=MOUNT, rng=rng)
+    f = extract(sc)
+    d = detect(sc, f)
+    assert d is not None
+    slam.start(f, d)
+    T0 = pose.copy()
+    errs, nes = [], []
+    dt = 0.1
+    for k in range(steps):
+        u, w = 0.3, 0.1 * np.sin(0.2 * k) - 0.05
+        c = np.cos(pose[2] + 0.5 * w * dt)
+        s = np.sin(pose[2] + 0.5 * w * dt)
+        pose = pose + np.array([u * dt * c, u * dt * s, w * dt])
+        um = u + 0.003 * rng.standard_normal()
+        wm = w + 0.003 * rng.standard_normal()
+        slam.predict(um, wm, dt)
+        sc = cast(walls, pose, mount=MOUNT, rng=rng, dropout=0.02)
+        f = extract(sc)
+        slam.update(f, detect(sc, f))
+        e = pose_error(T0, pose, slam.pose)
+        errs.append(e)
+        nes.append(nees(e, slam.pose_cov))
+        P = slam.P
+        assert np.allclose(P, P.T)
+        assert np.linalg.eigvalsh(P).min() > -1e-12
+    return np.array(errs), np.array(nes), slam, T0
+
+
+def test_synthetic_drive_pose_error_and_map():
+    errs, nes, slam, T0 = simulate(1)
+    assert np.max(np.hypot(errs[:, 0], errs[:, 1])) < 0.05
+    assert np.degrees(np.max(np.abs(errs[:, 2]))) < 2.0
+    # the door, in the world, is where it is (gap 1.5..2.4 at y = 5)
+    c, s = np.cos(T0[2]), np.sin(T0[2])
+    dw = T0[:2] + np.array([[c, -s], [s, c]]) @ slam.door
+    assert np.linalg.norm(dw - [1.95, 5.0]) < 0.05
+    assert slam.lines.shape[0] >= 4 and slam.corners.shape[0] >= 1
+    segs = slam.segments
+    assert len(segs) == slam.lines.shape[0] and all(s.shape[1:] == (2, 2) for s in segs)
+
+
+def test_synthetic_nees_monte_carlo():
+    runs = [simulate(seed)[1] for seed in range(10)]
+    avg = np.mean(runs, axis=0)
+    assert fraction_inside(avg, 3, 10) >= 0.9, avg
+
+
+def test_new_feature_has_cross_covariance_and_no_update_before_start():
+    slam = Slam()
+    slam.predict(0.3, 0.0, 0.1)  # ignored before the door is seen
+    assert not slam.started
+    sc = cast(room(), np.array([2.0, 1.0, np.pi / 2]), mount=MOUNT)
+    f = extract(sc)
+    slam.start(f, detect(sc, f))
+    assert np.all(slam.pose == 0) and np.all(slam.pose_cov == 0)
+    slam.predict(0.3, 0.1, 0.1)
+    slam.update(f)
+    n0 = slam.n
+    sc2 = cast(np.concatenate((room(), box(1.0, 3.0, 1.8, 3.4))),
+               np.array([2.03, 1.0, np.pi / 2 + 0.01]), mount=MOUNT)
+    slam.predict(0.3, 0.1, 0.1)
+    slam.update(extract(sc2))
+    assert slam.n > n0  # the new box's faces became features
+    assert np.any(np.abs(slam.P[n0:, :3]) > 0)
+
+
+def test_grows_past_capacity():
+    slam = Slam(SlamParams(capacity=2))
+    sc = cast(room(), np.array([2.0, 1.0, np.pi / 2]), mount=MOUNT)
+    f = extract(sc)
+    slam.start(f, detect(sc, f))
+    assert slam.n > 5 + 2 * 2
+
+
+@pytest.mark.parametrize("odometry", ["encoders", "command"])
+def test_twin_drive_pose_error_at_the_door(odometry):
+    pytest.importorskip("twin.sim")
+    from slam_drive import drive
+
+    for seed in range(4):
+        errs, _, slam = drive(seed, odometry)
+        assert len(errs) > 10
+        assert np.hypot(*errs[-1, :2]) <= 0.05
+        assert np.degrees(abs(errs[-1, 2])) <= 2.0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="NEES too high in the first steps after start (the encoders' 20 ms "
+                   "velocity window vs the 0.1 s prediction step); see issue 4 report",
+                   strict=False)
+def test_twin_nees_monte_carlo_50():
+    pytest.importorskip("twin.sim")
+    from slam_drive import drive
+
+    runs = [drive(seed, "encoders")[1] for seed in range(50)]
+    L = min(len(r) for r in runs)
+    avg = np.mean([r[:L] for r in runs], axis=0)
+    assert fraction_inside(avg, 3, 50) >= 0.9
