@@ -295,24 +295,61 @@ class Slam:
         K = M @ Si
         self._x[:n] += K @ nu
         self._x[2] = _wrap(self._x[2])
-        KM = K @ M.T
-        P[:n, :n] += K @ S @ K.T - KM - KM.T
+        # Joseph form for sparse H: P + K S Kᵀ − K Mᵀ − M Kᵀ = P + T + Tᵀ, T = K (S Kᵀ/2 − Mᵀ)
+        T = K @ (0.5 * (S @ K.T) - M.T)
+        Pn = P[:n, :n]
+        Pn += T
+        Pn += T.T
         return True
 
-    def _d2_all(self, kind: int, z: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, list[int]]:
-        """Mahalanobis distances of a measurement to every map feature of a kind."""
-        slots = [5 + 2 * i for i, t in enumerate(self._types) if t == kind]
-        out = np.empty(len(slots))
-        for j, k in enumerate(slots):
-            h, Hv, Hf = self._h_line(k) if kind == LINE else self._h_point(k)
-            nu = z - h
-            nu[1] = _wrap(nu[1])
-            P = self._P
-            Pvv, Pvf, Pff = P[:3, :3], P[:3, k : k + 2], P[k : k + 2, k : k + 2]
-            HvPvf = Hv @ Pvf @ Hf.T
-            S = Hv @ Pvv @ Hv.T + HvPvf + HvPvf.T + Hf @ Pff @ Hf.T + R
-            out[j] = nu @ np.linalg.solve(S, nu)
-        return out, slots
+    def _predict_all(self, kind: int):
+        """Predicted measurements h (m, 2) and H P Hᵀ (m, 2, 2) of every map feature of a
+        kind, vectorised (used for the association of a whole scan at once)."""
+        ks = np.array([5 + 2 * i for i, t in enumerate(self._types) if t == kind], int)
+        m = ks.size
+        x, y, psi = self._x[:3]
+        P = self._P
+        Hv = np.zeros((m, 2, 3))
+        Hf = np.zeros((m, 2, 2))
+        f0, f1 = self._x[ks], self._x[ks + 1]
+        if kind == LINE:
+            ca, sa = np.cos(f1), np.sin(f1)
+            rho = f0 - x * ca - y * sa
+            al = f1 - psi
+            sg = np.where(rho < 0, -1.0, 1.0)
+            h = np.column_stack((sg * rho, al + np.where(sg < 0, np.pi, 0.0)))
+            Hv[:, 0, 0], Hv[:, 0, 1], Hv[:, 1, 2] = -ca * sg, -sa * sg, -1.0
+            Hf[:, 0, 0], Hf[:, 0, 1], Hf[:, 1, 1] = sg, sg * (x * sa - y * ca), 1.0
+        else:
+            dx, dy = f0 - x, f1 - y
+            q = dx * dx + dy * dy
+            R = np.sqrt(q)
+            h = np.column_stack((R, np.arctan2(dy, dx) - psi))
+            Hf[:, 0, 0], Hf[:, 0, 1], Hf[:, 1, 0], Hf[:, 1, 1] = dx / R, dy / R, -dy / q, dx / q
+            Hv[:, 0, 0], Hv[:, 0, 1] = -dx / R, -dy / R
+            Hv[:, 1, 0], Hv[:, 1, 1], Hv[:, 1, 2] = dy / q, -dx / q, -1.0
+        Pvf = np.stack((P[:3, ks], P[:3, ks + 1]), axis=-1).transpose(1, 0, 2)  # (m, 3, 2)
+        Pff = np.empty((m, 2, 2))
+        Pff[:, 0, 0], Pff[:, 0, 1] = P[ks, ks], P[ks, ks + 1]
+        Pff[:, 1, 0], Pff[:, 1, 1] = P[ks + 1, ks], P[ks + 1, ks + 1]
+        HvT = Hv.transpose(0, 2, 1)
+        HfT = Hf.transpose(0, 2, 1)
+        cross = Hv @ Pvf @ HfT
+        S = Hv @ P[:3, :3] @ HvT + cross + cross.transpose(0, 2, 1) + Hf @ Pff @ HfT
+        return h, S, ks.tolist()
+
+    def _associate(self, kind: int, Z: np.ndarray, Rs: np.ndarray):
+        """Nearest neighbour of each measurement (rows of Z) among the map features of a
+        kind: (index into slots or −1, its d², slots)."""
+        h, HPH, slots = self._predict_all(kind)
+        nu = Z[:, None, :] - h[None, :, :]
+        nu[..., 1] = np.pi - np.mod(np.pi - nu[..., 1], 2.0 * np.pi)
+        S = HPH[None] + Rs[:, None]
+        det = S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0]
+        d2 = (S[..., 1, 1] * nu[..., 0] ** 2 - 2 * S[..., 0, 1] * nu[..., 0] * nu[..., 1]
+              + S[..., 0, 0] * nu[..., 1] ** 2) / det
+        j = np.argmin(d2, axis=1)
+        return j, d2[np.arange(Z.shape[0]), j], slots
 
     def _add(self, kind: int, z: np.ndarray, R: np.ndarray, seg: np.ndarray | None) -> None:
         """Append a feature initialised from its measurement with full cross-covariances."""
@@ -388,18 +425,26 @@ class Slam:
         return out
 
     def _update_features(self, f: Features, init_only: bool = False) -> None:
-        for kind, z, R, seg in self._measurements(f):
-            if init_only or not any(t == kind for t in self._types):
-                self._add(kind, z, R, seg)
+        meas = self._measurements(f)
+        plan = []
+        for kind in (LINE, CORNER):
+            items = [m for m in meas if m[0] == kind]
+            if not items:
                 continue
-            d2, slots = self._d2_all(kind, z, R)
-            j = int(np.argmin(d2))
-            if d2[j] <= self._g:
-                k = slots[j]
+            if init_only or not any(t == kind for t in self._types):
+                plan += [(m, -1, np.inf) for m in items]
+                continue
+            Z = np.array([m[1] for m in items])
+            Rs = np.array([m[2] for m in items])
+            j, d2, slots = self._associate(kind, Z, Rs)
+            plan += [(m, slots[jj], dd) for m, jj, dd in zip(items, j.tolist(), d2.tolist(),
+                                                             strict=True)]
+        for (kind, z, R, seg), k, d2 in plan:
+            if d2 <= self._g:
                 h, Hv, Hf = self._h_line(k) if kind == LINE else self._h_point(k)
                 if self._kalman(k, z, R, h, Hv, Hf, self._g) and kind == LINE:
                     self._extend(k, seg)
-            elif d2[j] > self._gnew:
+            elif d2 > self._gnew:
                 self._add(kind, z, R, seg)
 
     def update(self, features: Features, doorway: Doorway | None = None) -> None:
