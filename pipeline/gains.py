@@ -56,7 +56,7 @@ from pipeline.trajectory import Limits
 from twin.errors import InputError
 
 GAIN_KEYS = {"K1", "K2", "KA1", "KA2", "C_V3", "S_A", "theta_floor", "theta0", "adapt",
-             "switching", "v_max", "v_slow", "a_max", "j_max"}
+             "switching", "v_max", "v_slow", "a_max", "j_max", "localization"}
 SCENARIO_KEYS = {"door_width", "dispositions", "start_distance", "heading_offset_deg",
                  "person_probability", "occupant_mass", "range_sigma", "dropout"}
 CRITERIA_KEYS = {"success_rate", "collisions"} | {f.name for f in
@@ -79,10 +79,39 @@ class Criteria:
 
 
 @dataclass(frozen=True)
+class ScenarioDistribution:
+    """The randomized scenarios of a sweep (``[scenarios]``), drawn by
+    :func:`twin.scenario.random_scenario` from a seed: the same seed, the same room."""
+
+    door_width: tuple[float, float] = (0.8, 1.1)
+    dispositions: tuple[str, ...] = ("left", "middle", "right")
+    start_distance: tuple[float, float] = (2.0, 6.0)
+    heading_offset_deg: float = 45.0
+    person_probability: float = 0.33
+    occupant_mass: tuple[float, float] = (55.0, 125.0)
+    range_sigma: float = 0.01
+    dropout: float = 0.0
+
+    def scenario(self, seed: int):
+        """The :class:`twin.scenario.Scenario` of ``seed``."""
+        import math
+
+        from twin.scenario import SensorNoise, random_scenario
+
+        return random_scenario(
+            seed, door_width=self.door_width, dispositions=self.dispositions,
+            start_distance=self.start_distance,
+            heading_offset=math.radians(self.heading_offset_deg),
+            person_probability=self.person_probability,
+            noise=SensorNoise(range_sigma=self.range_sigma, dropout=self.dropout),
+            occupant_mass=self.occupant_mass)
+
+
+@dataclass(frozen=True)
 class GainsFile:
     path: Path
     sets: list[GainSet]
-    scenarios: dict
+    scenarios: ScenarioDistribution
     criteria: Criteria
     runs: int
 
@@ -141,11 +170,14 @@ def gain_set(src: Path, name: str, d: dict) -> GainSet:
             raise InputError(src, f"{w}.{key}", "expected true or false")
     if "switching" in d:
         g.switching = d["switching"]
+    if "localization" in d and d["localization"] not in ("slam", "odometry"):
+        raise InputError(src, f"{w}.localization", "expected \"slam\" or \"odometry\"")
     lim = Limits()
     for key in ("v_max", "v_slow", "a_max", "j_max"):
         if key in d:
             setattr(lim, key, _num(src, f"{w}.{key}", d[key], positive=True))
-    cfg = LoopConfig(gains=g, limits=lim, adapt=bool(d.get("adapt", True)))
+    cfg = LoopConfig(gains=g, limits=lim, adapt=bool(d.get("adapt", True)),
+                     localization=d.get("localization", "slam"))
     return GainSet(name, cfg)
 
 
@@ -170,10 +202,7 @@ def load_gains(path: str | Path) -> GainsFile:
     scen = doc.get("scenarios", {})
     if not isinstance(scen, dict):
         raise InputError(src, "scenarios", "expected a table")
-    for k in scen:
-        if k not in SCENARIO_KEYS:
-            raise InputError(src, f"scenarios.{k}",
-                             f"unknown field; expected one of {', '.join(sorted(SCENARIO_KEYS))}")
+    dist = scenario_distribution(src, scen)
     crit = doc.get("criteria", {})
     if not isinstance(crit, dict):
         raise InputError(src, "criteria", "expected a table")
@@ -192,4 +221,69 @@ def load_gains(path: str | Path) -> GainsFile:
     runs = doc.get("runs", 100)
     if isinstance(runs, bool) or not isinstance(runs, int) or runs <= 0:
         raise InputError(src, "runs", "expected a positive integer")
-    return GainsFile(src, sets, scen, Criteria(rate, coll, comfort), runs)
+    return GainsFile(src, sets, dist, Criteria(rate, coll, comfort), runs)
+
+
+def _range(src, where: str, v, *, lo: float = 0.0, positive=True) -> tuple[float, float]:
+    """A number or a ``[low, high]`` pair, as a (low, high) tuple with low ≤ high."""
+    if isinstance(v, list):
+        a, b = _num(src, where, v, 2, positive=positive)
+    else:
+        a = b = _num(src, where, v, positive=positive)
+    if a > b:
+        raise InputError(src, where, f"expected [low, high] with low ≤ high, got {v}")
+    if a < lo:
+        raise InputError(src, where, f"must be at least {lo}, got {a}")
+    return (a, b)
+
+
+def scenario_distribution(src: Path, d: dict) -> ScenarioDistribution:
+    """A :class:`ScenarioDistribution` from the ``[scenarios]`` table (defaults for what
+    is missing), every field checked."""
+    from twin.scenario import DISPOSITIONS
+
+    for k in d:
+        if k not in SCENARIO_KEYS:
+            raise InputError(src, f"scenarios.{k}",
+                             f"unknown field; expected one of {', '.join(sorted(SCENARIO_KEYS))}")
+    out = ScenarioDistribution()
+    kw: dict = {}
+    if "door_width" in d:
+        kw["door_width"] = _range(src, "scenarios.door_width", d["door_width"], lo=0.3)
+        if kw["door_width"][1] > 4.0:
+            raise InputError(src, "scenarios.door_width", "doors wider than 4 m do not fit "
+                             "the generated rooms")
+    if "dispositions" in d:
+        v = d["dispositions"]
+        if (not isinstance(v, list) or not v or
+                any(not isinstance(x, str) or x not in DISPOSITIONS for x in v)):
+            raise InputError(src, "scenarios.dispositions",
+                             f"expected a non-empty list drawn from {list(DISPOSITIONS)}")
+        kw["dispositions"] = tuple(v)
+    if "start_distance" in d:
+        kw["start_distance"] = _range(src, "scenarios.start_distance", d["start_distance"],
+                                      lo=1.0)
+    if "heading_offset_deg" in d:
+        h = _num(src, "scenarios.heading_offset_deg", d["heading_offset_deg"])
+        if not 0 <= h <= 90:
+            raise InputError(src, "scenarios.heading_offset_deg", "must lie in [0, 90]")
+        kw["heading_offset_deg"] = h
+    if "person_probability" in d:
+        p = _num(src, "scenarios.person_probability", d["person_probability"])
+        if not 0 <= p <= 1:
+            raise InputError(src, "scenarios.person_probability", "must lie in [0, 1]")
+        kw["person_probability"] = p
+    if "occupant_mass" in d:
+        kw["occupant_mass"] = _range(src, "scenarios.occupant_mass", d["occupant_mass"],
+                                     positive=False)
+    if "range_sigma" in d:
+        r = _num(src, "scenarios.range_sigma", d["range_sigma"])
+        if r < 0:
+            raise InputError(src, "scenarios.range_sigma", "must not be negative")
+        kw["range_sigma"] = r
+    if "dropout" in d:
+        p = _num(src, "scenarios.dropout", d["dropout"])
+        if not 0 <= p < 1:
+            raise InputError(src, "scenarios.dropout", "must be a probability below 1")
+        kw["dropout"] = p
+    return dataclasses.replace(out, **kw)
