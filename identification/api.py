@@ -26,6 +26,9 @@ from twin.errors import InputError
 METHODS = ("casadi", "ls")
 #: Fewest samples left for estimation after the hold-out split.
 MIN_FIT_SAMPLES = 20
+#: Longest sample interval inside a segment (s): the model is integrated over each one and
+#: the dynamics (θ1/θ4 ≈ 0.4 s, θ2/θ6 ≈ 25 ms) are lost in longer ones.
+MAX_INTERVAL = 0.5
 
 
 @dataclass
@@ -128,6 +131,11 @@ def identify_segments(fit: list[Segment], held: list[Segment] | None = None, *,
     if n_fit < MIN_FIT_SAMPLES:
         raise InputError(source, "", f"only {n_fit} samples left for estimation after the "
                          f"hold-out; at least {MIN_FIT_SAMPLES} are needed")
+    for seg in fit:
+        dt = float(np.max(np.diff(seg.t)))
+        if dt > MAX_INTERVAL:
+            raise InputError(seg.source, "t", f"sample interval of {dt:.3g} s in segment "
+                             f"{seg.index}; at most {MAX_INTERVAL} s can identify the model")
     ls = least_squares.estimate(fit)
     solver: dict = {}
     if method == "ls":

@@ -41,6 +41,10 @@ from identification.model import SUBSTEPS, interval_function, interval_jacobians
 EPS = 1e-4
 #: Largest h·θ6/θ2 accepted for RK4 accuracy; more substeps are used above it.
 MAX_STIFFNESS = 0.5
+#: At most this many substeps per sample.
+MAX_SUBSTEPS = 100
+#: The NLP keeps h·θ6/θ2 ≤ this (RK4 is stable below 2.78), a linear constraint on θ.
+STABILITY = 2.0
 
 
 @dataclass
@@ -82,7 +86,7 @@ def _stack(segments: list[Segment]):
 
 def _substeps_for(theta: np.ndarray, T: np.ndarray, minimum: int) -> int:
     stiff = float(np.max(T)) * abs(theta[5]) / max(theta[1], EPS)
-    return int(max(minimum, np.ceil(stiff / MAX_STIFFNESS)))
+    return int(min(MAX_SUBSTEPS, max(minimum, np.ceil(stiff / MAX_STIFFNESS))))
 
 
 def _residual_scale(theta, segments, substeps, window) -> np.ndarray:
@@ -130,7 +134,9 @@ class _MultipleShooting:
         W = ca.MX.sym("inv_scale", 2)  # 1 / noise scale of (u, ω)
         X = ca.reshape(Xv, 2, n_nodes)
         xn, yn = Fm(X[:, frm.tolist()], ca.DM(ref.T), th, ca.DM(T[None, :]))
-        g = ca.vec(X[:, to.tolist()] - xn)
+        # continuity, then θ2 − c θ6 ≥ 0 so that RK4 stays stable (h θ6/θ2 ≤ STABILITY)
+        self.c_stab = float(np.max(T)) / substeps / STABILITY
+        g = ca.vertcat(ca.vec(X[:, to.tolist()] - xn), th[1] - self.c_stab * th[5])
         first = start[:-1].tolist()
         if window > 0.0:
             # measurement = mean over the window, a function of the previous node and θ
@@ -150,11 +156,13 @@ class _MultipleShooting:
         lb, ub = _bounds()
         self.lbx = np.concatenate((lb, np.full(2 * n_nodes, -np.inf)))
         self.ubx = np.concatenate((ub, np.full(2 * n_nodes, np.inf)))
+        self.lbg = np.zeros(g.numel())
+        self.ubg = np.r_[np.zeros(g.numel() - 1), np.inf]
 
     def solve(self, theta0: np.ndarray, X0: np.ndarray, scale: np.ndarray):
         """(θ, node states (n, 2), IPOPT stats) from the start (θ0, X0)."""
         sol = self.solver(x0=np.concatenate((theta0, X0.ravel())), p=1.0 / scale,
-                          lbx=self.lbx, ubx=self.ubx, lbg=0, ubg=0)
+                          lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
         w = np.asarray(sol["x"]).ravel()
         return w[:6], w[6:].reshape(self.n_nodes, 2), self.solver.stats()
 
@@ -208,6 +216,8 @@ def covariance(theta: np.ndarray, segments: list[Segment], X: np.ndarray, scale:
     Jw = Jac / scale[None, :, None]
     A = np.einsum("nci,ncj->ij", Jw, Jw)
     B = np.einsum("nci,c,ncj->ij", Jw, sigma2 / scale**2, Jw)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+        return np.full((6, 6), np.nan), np.sqrt(sigma2), dof
     Ainv = np.linalg.pinv(A)
     cov = Ainv @ B @ Ainv
     return cov[:6, :6], np.sqrt(sigma2), dof
@@ -220,6 +230,8 @@ def estimate(segments: list[Segment], theta0: np.ndarray, *, substeps: int = SUB
     theta0 = np.maximum(np.asarray(theta0, float), np.where(np.isfinite(lb), 10 * EPS, -np.inf))
     Y, _, T = _stack(segments)
     steps = _substeps_for(theta0, T, substeps)
+    # start inside the RK4 stability constraint of the NLP
+    theta0[1] = max(theta0[1], 2.0 * float(np.max(T)) / steps / STABILITY * abs(theta0[5]))
     scale = _residual_scale(theta0, segments, steps, window)
     nlp = _MultipleShooting(segments, steps, window, max_iter)
     theta, X, stats = nlp.solve(theta0, Y.copy(), scale)
