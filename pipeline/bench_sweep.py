@@ -1,0 +1,46 @@
+"""Throughput of gain sweeps: ``run() -> {"sweep_speedup_2_workers", …}`` (issue 7).
+
+The same runs (default gains, ``N_RUNS`` seeded random rooms without a person) go
+through a warm one-worker pool and a warm two-worker pool, in paired blocks
+1, 2, 2, 1 so that load from other work on the machine hits both alike. Keys:
+
+* ``sweep_runs_per_minute_1_worker``, ``sweep_runs_per_minute_2_workers``: runs finished
+  per minute of wall-clock time, pool start-up excluded (workers are reused);
+* ``sweep_speedup_2_workers``: the ratio of the two (target ≥ 1.8 on two cores);
+* ``sweep_identical``: every block gave the same rows (runs are pure functions).
+"""
+
+from __future__ import annotations
+
+import time
+
+from pipeline.gains import GainSet, ScenarioDistribution
+from pipeline.loop import LoopConfig
+from pipeline.sweep import make_tasks, run_sweep, warm_pool
+
+N_RUNS = 20
+
+
+def run(n_runs: int = N_RUNS) -> dict:
+    tasks = make_tasks([GainSet("default", LoopConfig())],
+                       ScenarioDistribution(person_probability=0.0), n_runs)
+    pools = {1: warm_pool(1), 2: warm_pool(2)}
+    wall = {1: 0.0, 2: 0.0}
+    rows = []
+    try:
+        for w in (1, 2, 2, 1):
+            t0 = time.perf_counter()
+            res = run_sweep(tasks, workers=w, pool=pools[w], chunk=1)
+            wall[w] += time.perf_counter() - t0
+            rows.append(res.rows)
+    finally:
+        for p in pools.values():
+            p.shutdown(wait=True)
+    rpm = {w: 60.0 * 2 * n_runs / wall[w] for w in wall}
+    return {
+        "sweep_runs_per_minute_1_worker": rpm[1],
+        "sweep_runs_per_minute_2_workers": rpm[2],
+        "sweep_speedup_2_workers": wall[1] / wall[2],
+        "sweep_identical": all(r == rows[0] for r in rows),
+        "sweep_bench_runs": n_runs,
+    }
