@@ -302,9 +302,9 @@ def _client(scheduler):
 
 def _dask(tasks: list[RunTask], scheduler, chunk: int, col: _Collector,
           res: SweepResult) -> None:
+    client, own = _client(scheduler)  # a clear InputError when dask is missing
     from distributed import as_completed
 
-    client, own = _client(scheduler)
     futures = []
     try:
         res.workers = max(1, sum(client.nthreads().values()))
