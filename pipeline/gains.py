@@ -1,7 +1,11 @@
 """Gains files (TOML): named controller gain sets, and for sweeps the scenario
-distribution, the number of runs and the pass criteria (issue 7).
+distribution, the number of runs and the pass criteria (issue 7). Everything is checked on
+load; a problem raises :class:`twin.errors.InputError` naming the file and the field.
+``models/gains/example.toml`` is a commented example (a good and a bad set).
 
 ```toml
+runs = 100               # runs per gain set (top level, before the first table)
+
 [gains.default]          # one table per gain set; every key optional
 K1 = [6.0, 6.0]          # diagonal of K1 (1/s)
 K2 = [9.0, 9.0]          # diagonal of K2 (1/s²)
@@ -17,8 +21,10 @@ v_max = 0.8              # trajectory limits (pipeline.trajectory.Limits)
 v_slow = 0.45
 a_max = 1.0
 j_max = 2.0
+localization = "slam"    # pose source of the loop: "slam" or "odometry" (quicker sweeps)
 
-[scenarios]              # the randomized scenario distribution (sweeps)
+[scenarios]              # the randomized scenario distribution (sweeps); defaults shown
+# (a range is [low, high] drawn uniformly, or one number; ScenarioDistribution)
 door_width = [0.8, 1.1]
 dispositions = ["left", "middle", "right"]
 start_distance = [2.0, 6.0]
@@ -35,8 +41,6 @@ peak_accel_mps2 = 1.5
 peak_jerk_mps3 = 5.0
 min_clearance_m = 0.02
 max_speed_near_door_mps = 0.6
-
-runs = 100
 ```
 """
 

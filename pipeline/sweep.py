@@ -327,6 +327,13 @@ def _dask(tasks: list[RunTask], scheduler, chunk: int, col: _Collector,
             client.close()
 
 
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def run_sweep(tasks: Sequence[RunTask], *, workers: int | None = None, scheduler=None,
               chunk: int | None = None, progress: Callable[[float], None] | None = None,
               on_row: Callable[[dict], None] | None = None,
@@ -349,7 +356,7 @@ def run_sweep(tasks: Sequence[RunTask], *, workers: int | None = None, scheduler
         res = SweepResult([], len(tasks), backend="dask")
         _dask(tasks, scheduler, chunk or default_chunk(len(tasks), 4), col, res)
     else:
-        n = (os.cpu_count() or 1) if workers is None else workers
+        n = _cpus() if workers is None else workers
         res = SweepResult([], len(tasks), backend="local" if n else "serial", workers=max(n, 1))
         if n == 0:
             try:

@@ -97,6 +97,15 @@ def test_example_file_loads_with_a_good_and_a_bad_set():
     assert ka2[1] > 100 * ka2[0]
 
 
+def test_format_example_in_the_gains_docstring_loads(tmp_path):
+    import pipeline.gains as gains
+
+    text = gains.__doc__.split("```toml")[1].split("```")[0]
+    gf = gains.load_gains(_write(tmp_path, text))
+    assert gf.runs == 100 and gf.scenarios.person_probability == 0.33
+    assert gf.criteria.comfort.peak_jerk_mps3 == 5.0
+
+
 def test_report_has_every_run_plots_and_a_failing_seed(tmp_path, capsys, monkeypatch):
     """A run that raises shows up with its seed and message in the summary, the JSON and
     the CSV; the other runs complete; the set with the error fails (exit 1)."""
