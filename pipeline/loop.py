@@ -6,10 +6,17 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
 ``search``  no doorway yet: turn slowly in place (up to one turn) looking for one;
 ``track``   a doorway is in the SLAM state; follow the planned trajectory with the
             switching adaptive controller, replanning without stopping each time the
-            chair reaches the node nearest to it (paper §II-C);
+            chair reaches the node nearest to it (paper §II-C). A replan whose only
+            effect would be a new spline through free space is skipped: if the rest of
+            the current trajectory keeps half the chair's width (+ half the margin) from
+            every return of the new scan and the door estimate moved less than 5 cm, the
+            path is kept — each new spline restarts the adaptation at Con = 1 and changes
+            the curvature, which the chair feels as jerk (measured on 40 random rooms:
+            five of them above 5 m/s³ with every replan taken);
 ``wait``    the planner reports the doorway blocked (a person in it) or something is
-            right in front of the chair: brake, keep replanning, give up after
-            ``blocked_timeout`` seconds;
+            right in front of the chair: brake, keep replanning; after
+            ``backoff_after`` s back off slowly by ``backoff_distance`` (a person may be
+            waiting for the chair to make room); give up after ``blocked_timeout`` s;
 ``done``    the trajectory ended behind the doorway and the chair stopped.
 
 :func:`run_scenario` runs a pipeline against a :class:`twin.sim.Twin`, records what both
@@ -30,7 +37,7 @@ from pipeline.features import FeatureParams, Features, extract
 from pipeline.localization import OdometryLocalizer
 from pipeline.metrics import Metrics, Sample, compute
 from pipeline.planner import FrontierPlanner, Path, PlannerParams
-from pipeline.trajectory import DesiredState, Limits
+from pipeline.trajectory import DesiredState, Limits, build_trajectory
 from twin.observation import Observation, Scan
 
 DT = 0.1
@@ -46,6 +53,7 @@ class LoopConfig:
     features: FeatureParams = field(default_factory=FeatureParams)
     door: DoorParams = field(default_factory=DoorParams)
     localization: str = "slam"  # "slam" (paper §II-D) or "odometry" (encoders only)
+    slam_odometry: str = "command"  # SLAM prediction: "command" (paper) or "encoders"
     adapt: bool = True  # adaptation of θ̂ on (paper §II-E 3) or off (fixed θ̂0)
     search_turn_rate: float = 0.35  # rad/s while looking for a doorway
     blocked_timeout: float = 30.0  # s
@@ -54,6 +62,11 @@ class LoopConfig:
     lookahead: float = 0.5  # s of motion the footprint must find free
     footprint_margin: float = 0.03  # m around the footprint in that check
     stop_decel: float = 0.6  # m/s² of commanded speed while stopping for a blocked door
+    backoff_after: float = 3.0  # s blocked before the chair backs off to make room
+    backoff_distance: float = 0.4  # m it backs off (once per blockage)
+    backoff_speed: float = 0.12  # m/s
+    keep_clear_paths: bool = True  # at a node, keep the current path if still free
+    door_moved_tol: float = 0.05  # m: a door estimate moved more than this forces a replan
 
 
 @dataclass
@@ -95,13 +108,17 @@ class DoorCrossing:
         self._searched = 0.0
         self._last_cmd = (0.0, 0.0)
         self._door_normal: np.ndarray | None = None
+        self._ticks: np.ndarray | None = None
+        self._planned_door: np.ndarray | None = None
+        self._kept = 0
+        self._backed = 0.0
 
     def _make_localizer(self):
         if self.config.localization == "odometry":
             return OdometryLocalizer()
         from pipeline.slam import Slam, SlamParams
 
-        return Slam(SlamParams())
+        return Slam(SlamParams(odometry=self.config.slam_odometry))
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -134,8 +151,10 @@ class DoorCrossing:
         self._measured = (enc.u, enc.w)
         scan = obs.scan
         cfg = self.config
+        period_uw = self._period_velocity(enc)
         if self.started:
-            self.localizer.predict(enc.u, enc.w, DT)
+            uses_commands = cfg.localization == "slam" and cfg.slam_odometry == "command"
+            self.localizer.predict(*(self._last_cmd if uses_commands else period_uw), DT)
         feats = extract(scan, cfg.features) if scan is not None else None
         door = detect(scan, feats, cfg.door) if feats is not None else None
         self.features, self.doorway = feats, door
@@ -166,6 +185,7 @@ class DoorCrossing:
         if obstacle or self.path is None or self.path.blocked:
             return self._wait(t, "obstacle ahead" if obstacle else self.path.reason)
         self.blocked_since = None
+        self._backed = 0.0
         self.phase = "track"
         traj = self.path.trajectory
         ref = traj.state(t)
@@ -176,6 +196,20 @@ class DoorCrossing:
         u_ref, w_ref = self.controller.command(t, pose_h, enc.u, enc.w,
                                                Reference(ref.h, ref.dh, ref.ddh), DT)
         return self._command(u_ref, w_ref)
+
+    def _period_velocity(self, enc) -> tuple[float, float]:
+        """(u, ω) averaged over the last control period, from the change of the ticks.
+
+        The encoders' own ``u``, ``w`` are differenced over a short window (the
+        controller wants them fresh); dead reckoning over 0.1 s wants the average.
+        """
+        prev, self._ticks = self._ticks, np.asarray(enc.ticks)
+        if prev is None:
+            return enc.u, enc.w
+        dphi = (self._ticks - prev) * (2 * math.pi / enc.ticks_per_rev)
+        r, d = self.chair.wheel_radius, self.chair.track
+        return (float(r * (dphi[0] + dphi[1]) / (2 * DT)),
+                float(r * (dphi[0] - dphi[1]) / (d * DT)))
 
     def _normal_global(self) -> np.ndarray:
         return self._door_normal  # the global frame is the chair frame at detection
@@ -190,11 +224,68 @@ class DoorCrossing:
 
             start = DesiredState(t, pose_h[:2].copy(), J_matrix(pose_h[2], self.chair.control_point)
                                  @ np.array(self._measured), np.zeros(2))
-        path = self.planner.plan(scan, pose_h, door_g, door_normal=normal_g, start=start, t0=t)
+        if moving and self._still_clear(scan, t, door_g):
+            self._kept += 1  # the current path is still free: keep it (module doc)
+            self._planned_door = door_g.copy()
+            return
+        near = float(np.hypot(*(pose_h[:2] - door_g))) <= self.config.stop_replanning_within
+        if near:
+            path = self._final_approach(scan, pose_h, door_g, normal_g, start, t)
+        else:
+            path = self.planner.plan(scan, pose_h, door_g, door_normal=normal_g, start=start,
+                                     t0=t)
         self.path = path
         self.plans.append(path)
+        self._planned_door = door_g.copy()
         if not path.blocked:
             self.controller.new_trajectory()
+
+    def _final_approach(self, scan: Scan, pose_h, door_g, normal_g, start, t: float) -> Path:
+        """Within ``stop_replanning_within`` of the door (e.g. after waiting for a person
+        in it): no frontier search, the rest is straight through the doorway along its
+        normal to ``beyond`` past it, checked against the scan like the planner's splines."""
+        cfg = self.config
+        h = pose_h[:2]
+        n = np.asarray(normal_g, float)
+        pts = [door_g + k * n for k in (-0.4, -0.2, 0.0, 0.4, 0.8, cfg.planner.beyond)]
+        pts = [p for p in pts if (p - h) @ n > 0.15] or [h + 0.3 * n]
+        nodes = np.array(pts)
+        path = Path(nodes, int(np.argmin(np.hypot(*(nodes - door_g).T))), door_g.copy(), n)
+        traj = build_trajectory(np.vstack([h, nodes]), cfg.limits, t0=t, start=start,
+                                heading=pose_h[2], slow_points=door_g[None, :])
+        c, s = math.cos(self.localizer.pose[2]), math.sin(self.localizer.pose[2])
+        scan_pts = self.localizer.pose[:2] + (scan.points() + np.asarray(scan.mount)) @ \
+            np.array([[c, s], [-s, c]])
+        ss = np.linspace(0.0, traj.spline.x[-1], max(10, int(traj.length / 0.05)))
+        line = traj.spline(ss)
+        if len(scan_pts):
+            d2 = ((line[:, None, :] - scan_pts[None, :, :]) ** 2).sum(-1).min(axis=1)
+            if np.any(d2 < (self.chair.width / 2) ** 2):
+                path.blocked, path.reason = True, "doorway not clear (final approach)"
+                return path
+        path.trajectory = traj
+        return path
+
+    def _still_clear(self, scan: Scan, t: float, door_g: np.ndarray) -> bool:
+        """Is the rest of the current trajectory still free in this scan, and the door
+        where it was planned to? Then replanning would only change a good path."""
+        cfg = self.config
+        if not cfg.keep_clear_paths or self._planned_door is None:
+            return False
+        if np.hypot(*(door_g - self._planned_door)) > cfg.door_moved_tol:
+            return False
+        traj = self.path.trajectory
+        ts = np.arange(t, traj.t0 + traj.duration, 0.2)
+        if ts.size == 0:
+            return True
+        ahead = np.array([traj.state(tt).h for tt in ts])
+        pose = self.localizer.pose
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        pts = pose[:2] + (scan.points() + np.asarray(scan.mount)) @ np.array([[c, s], [-s, c]])
+        if len(pts) == 0:
+            return True
+        d2 = ((ahead[:, None, :] - pts[None, :, :]) ** 2).sum(-1).min(axis=1)
+        return bool(np.all(d2 >= (self.chair.width / 2 + cfg.planner.margin / 2) ** 2))
 
     def _path_obstructed(self, scan: Scan, u: float, w: float) -> bool:
         """Is a laser return inside the footprint now or where it will be in ``lookahead``?
@@ -244,6 +335,12 @@ class DoorCrossing:
         if t - self.blocked_since > self.config.blocked_timeout:
             self.result = "blocked"
             self.phase = "done"
+        cfg = self.config
+        waited = t - self.blocked_since
+        if waited > cfg.backoff_after and self._backed < cfg.backoff_distance:
+            # make room: someone may be waiting for the chair as it waits for them
+            self._backed += abs(self._measured[0]) * DT
+            return self._command(-cfg.backoff_speed, 0.0)
         if urgent:
             return self._command(0.0, 0.0)
         du = self.config.stop_decel * DT

@@ -108,7 +108,8 @@ def test_200_random_rooms():
         assert not m.collision, (seed, m)
         if m.crossed:
             crossed += 1
-            assert not limits.violations(m)[:2], (seed, limits.violations(m))
+            assert m.peak_accel_mps2 <= limits.peak_accel_mps2, (seed, m)
+            assert m.peak_jerk_mps3 <= limits.peak_jerk_mps3, (seed, m)
         else:
             failures.append((seed, m.result))
     assert crossed >= 196, failures

@@ -34,6 +34,7 @@ CONTROL_PERIOD = 0.1  # s (paper §III)
 CHUNK_STEPS = 10
 LASER_GROUPS = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)
 CLEARANCE_RADIUS = 3.0  # m: obstacles farther than this from the chair are not measured
+PERSON_YIELD = 0.15  # m: a person does not step closer than this to the chair
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,7 @@ class Twin:
         self._is_obstacle = np.zeros(m.ngeom, bool)
         self._is_obstacle[self._obstacles] = True
         self._static_boxes: tuple[np.ndarray, np.ndarray] | None = None
+        self._person_clock = 0.0
         self._person_mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p)]
                               for p in scene.people]
         nz = scenario.noise
@@ -285,10 +287,35 @@ class Twin:
         return self.data.qvel[0:2].copy()
 
     def _place_people(self, t: float) -> None:
-        if self.scenario.person is None:
+        """Move the person along its path on its own clock, which stops while its next
+        step would bring it within ``PERSON_YIELD`` of the chair's outline: people wait
+        for a wheelchair rather than walk into it (the chair, not the script, must avoid
+        collisions, but a scripted body that walks through a stopped chair is no test)."""
+        person = self.scenario.person
+        if person is None:
             return
-        p = self.scenario.person.position(t)
-        self.data.mocap_pos[self._person_mocap[0]][:2] = p
+        if t <= 0.0:
+            self._person_clock = 0.0
+        dt = CHUNK_STEPS * self.model.opt.timestep
+        here = self.data.mocap_pos[self._person_mocap[0]][:2].copy()
+        nxt = person.position(self._person_clock + dt)
+        gap_next = self._footprint_distance(nxt) - person.radius
+        gap_here = self._footprint_distance(here) - person.radius
+        if t > 0.0 and gap_next < PERSON_YIELD and gap_next < gap_here:
+            return  # wait
+        self._person_clock += dt if t > 0.0 else 0.0
+        self.data.mocap_pos[self._person_mocap[0]][:2] = person.position(self._person_clock)
+
+    def _footprint_distance(self, p: np.ndarray) -> float:
+        """2-D distance from a point to the chair's footprint rectangle."""
+        d = self.data
+        pos = d.xpos[self._body]
+        rot = d.xmat[self._body].reshape(3, 3)
+        rel = rot[:2, :2].T @ (np.asarray(p) - pos[:2])
+        rear, front = self.chair.footprint
+        dx = max(rear - rel[0], 0.0, rel[0] - front)
+        dy = max(abs(rel[1]) - self.chair.width / 2, 0.0)
+        return math.hypot(dx, dy)
 
     def _geometry(self) -> ChairGeometry:
         m = self.model
