@@ -32,6 +32,7 @@ keeps only arrays per step and builds the meshcat ``Animation`` and the HTML at 
 from __future__ import annotations
 
 import base64
+import json
 import math
 import os
 import select
@@ -78,7 +79,7 @@ class OverlaySpec:
 
 
 SPECS = (
-    OverlaySpec("laser", "points", LASER_RGB, 0.06, chair=True),
+    OverlaySpec("laser", "points", LASER_RGB, 0.1, chair=True),
     OverlaySpec("features/segments", "segments", 0x00A0FF, chair=True),
     OverlaySpec("features/corners", "points", 0x00E0E0, 0.12, chair=True),
     OverlaySpec("slam/walls", "segments", 0x101010),
@@ -129,17 +130,29 @@ def _to_world(frame: np.ndarray, pts) -> np.ndarray:
     return frame[:2] + pts @ np.array([[c, s], [-s, c]])
 
 
-def ellipse(mean: np.ndarray, cov: np.ndarray, k: float = 2.0, n: int = 24) -> np.ndarray:
-    """(n, 2) points of the k-σ ellipse of a 2-D Gaussian."""
-    vals, vecs = np.linalg.eigh(0.5 * (cov + cov.T))
-    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    circle = np.column_stack((np.cos(a), np.sin(a))) * (k * np.sqrt(np.maximum(vals, 0)))
-    return mean + circle @ vecs.T
+_CIRCLE = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+_CIRCLE_IDX = np.stack((np.arange(24), np.roll(np.arange(24), -1)), axis=1).ravel()
 
 
-def _loop_segments(poly: np.ndarray) -> np.ndarray:
-    """A closed polyline (n, 2) as n segments (n, 2, 2)."""
-    return np.stack((poly, np.roll(poly, -1, axis=0)), axis=1)
+def ellipses(means: np.ndarray, covs: np.ndarray, k: float = 2.0) -> np.ndarray:
+    """k-σ ellipses of 2-D Gaussians as line segments, (m · 24 · 2, 2) points.
+
+    The unit circle mapped by the Cholesky factor of each covariance (any square root
+    of Σ draws the same ellipse), for all ellipses at once.
+    """
+    means = np.asarray(means, float).reshape(-1, 2)
+    covs = np.asarray(covs, float).reshape(-1, 2, 2)
+    if not len(means):
+        return np.zeros((0, 2))
+    a = np.maximum(covs[:, 0, 0], 1e-18)
+    l11 = np.sqrt(a)
+    l21 = 0.5 * (covs[:, 0, 1] + covs[:, 1, 0]) / l11
+    l22 = np.sqrt(np.maximum(covs[:, 1, 1] - l21 ** 2, 0.0))
+    c, s_ = np.cos(_CIRCLE)[None, :], np.sin(_CIRCLE)[None, :]
+    x = means[:, :1] + k * l11[:, None] * c
+    y = means[:, 1:] + k * (l21[:, None] * c + l22[:, None] * s_)
+    pts = np.stack((x, y), axis=-1)  # (m, 24, 2)
+    return pts[:, _CIRCLE_IDX].reshape(-1, 2)
 
 
 def _corner_covs(loc) -> list[np.ndarray]:
@@ -181,14 +194,15 @@ def slam_world(raw: dict, frame: np.ndarray) -> dict:
     door = _to_world(frame, raw["door"])[0]
     pose_g = raw["pose"]
     pose_w = _to_world(frame, pose_g[:2])[0]
-    ells = [ellipse(door, R @ raw["door_cov"] @ R.T),
-            ellipse(pose_w, R @ raw["pose_cov"][:2, :2] @ R.T)]
-    covs = raw["corner_covs"]
-    if len(covs) == len(corners):
-        ells += [ellipse(cw, R @ cv @ R.T) for cw, cv in zip(corners, covs, strict=True)]
+    means = [door[None], pose_w[None]]
+    covs = [raw["door_cov"][None], raw["pose_cov"][None, :2, :2]]
+    if len(raw["corner_covs"]) == len(corners) and len(corners):
+        means.append(corners)
+        covs.append(np.asarray(raw["corner_covs"], float).reshape(-1, 2, 2))
+    covs_w = R @ np.concatenate(covs) @ R.T
     return {
         "walls": walls, "corners": corners, "door": door.reshape(1, 2),
-        "ellipses": np.concatenate([_loop_segments(e) for e in ells]),
+        "ellipses": ellipses(np.concatenate(means), covs_w),
         "pose": np.array([*pose_w, frame[2] + pose_g[2]]),
     }
 
@@ -229,7 +243,8 @@ def _xyz(pts: np.ndarray, z: float) -> np.ndarray:
     return np.column_stack((pts, np.full(len(pts), z))).astype(np.float32)
 
 
-def overlay_vertices(st: StepState, frame, laser_z: float) -> dict[str, np.ndarray]:
+def overlay_vertices(st: StepState, frame, laser_z: float,
+                     plans: bool = True) -> dict[str, np.ndarray]:
     """(n, 3) float32 vertices of each overlay at one step (segments as pairs)."""
     out = {
         "laser": _xyz(st.laser, laser_z),
@@ -240,9 +255,10 @@ def overlay_vertices(st: StepState, frame, laser_z: float) -> dict[str, np.ndarr
     for key in ("walls", "corners", "door", "ellipses"):
         arr = sl.get(key, np.zeros((0, 2)))
         out[f"slam/{key}"] = _xyz(np.asarray(arr).reshape(-1, 2), laser_z)
-    nodes, spline = _plan_arrays(st.plan, frame)
-    out["plan/nodes"] = _xyz(nodes, OVERLAY_Z)
-    out["plan/spline"] = _xyz(spline, OVERLAY_Z)
+    if plans:
+        nodes, spline = _plan_arrays(st.plan, frame)
+        out["plan/nodes"] = _xyz(nodes, OVERLAY_Z)
+        out["plan/spline"] = _xyz(spline, OVERLAY_Z)
     return out
 
 
@@ -320,13 +336,17 @@ def room_extent(scene) -> tuple[float, float, float, float]:
 
 
 def setup_camera(vis, scene) -> None:
-    """Look at the room from above and a little behind its near wall; hide the grid."""
+    """Look at the room from above and a little behind its near wall; hide the grid.
+
+    meshcat's orbit controls look at the world origin whatever the camera's parent
+    transform, so the scene (everything under ``/meshcat``) is shifted to put the
+    room's centre at the origin instead.
+    """
     x0, x1, y0, y1 = room_extent(scene)
-    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     span = max(x1 - x0, y1 - y0)
-    target = np.eye(4)
-    target[:3, 3] = (cx, cy, 0.0)
-    vis["/Cameras/default"].set_transform(target)
+    shift = np.eye(4)
+    shift[:3, 3] = (-(x0 + x1) / 2, -(y0 + y1) / 2, 0.0)
+    vis["/meshcat"].set_transform(shift)
     # the camera's own position is in the y-up "rotated" frame: (x, z_world, -y_world)
     vis["/Cameras/default/rotated/<object>"].set_property(
         "position", [0.0, 0.95 * span, 0.3 * span])
@@ -350,6 +370,7 @@ class RecordingWindow:
     def __init__(self) -> None:
         self.tree = SceneTree()
         self.animation: bytes | None = None
+        self.frames: dict | None = None  # {"times": [...], "overlays": {path: [s, c]}}
 
     def send(self, command) -> None:
         data = command.lower()
@@ -389,8 +410,9 @@ class RecordingWindow:
     def get_scene(self) -> str:
         js_path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
         cmds = ",\n".join('"' + base64.b64encode(b).decode("ascii") + '"' for b in self.blobs())
-        return _HTML.replace("{mainminjs}", js_path.read_text(encoding="utf-8")).replace(
-            "{commands}", cmds)
+        frames = json.dumps(self.frames or {"times": [], "overlays": {}}, separators=(",", ":"))
+        return (_HTML.replace("{mainminjs}", js_path.read_text(encoding="utf-8"))
+                .replace("{commands}", cmds).replace("{frames}", frames))
 
     def close(self) -> None:
         pass
@@ -417,6 +439,28 @@ for (var k = 0; k < commands.length; k++) {
   viewer.handle_command_bytearray(a);
 }
 commands = null;
+// overlays hold every step's vertices; show the current step's range (geometry.drawRange)
+var FRAMES = {frames};
+function showStep() {
+  var an = viewer.animator, t = 0, times = FRAMES.times;
+  an.actions.forEach(function (a) { t = Math.max(t, a.time); });
+  var lo = 0, hi = times.length - 1;
+  while (lo < hi) {
+    var mid = (lo + hi + 1) >> 1;
+    if (times[mid] <= t + 1e-6) lo = mid; else hi = mid - 1;
+  }
+  Object.keys(FRAMES.overlays).forEach(function (path) {
+    var node = viewer.scene_tree.find(
+      path.split("/").filter(function (e) { return e.length; }).concat(["<object>"]));
+    var sc = FRAMES.overlays[path];
+    if (node.object.geometry) node.object.geometry.setDrawRange(sc[0][lo], sc[1][lo]);
+  });
+}
+(function () {
+  var mixer = viewer.animator.mixer, update = mixer.update.bind(mixer);
+  mixer.update = function (dt) { var r = update(dt); showStep(); return r; };
+  showStep();
+})();
 var params = new URLSearchParams(window.location.search);
 (params.get("hide") || "").split(",").filter(function (p) { return p.length > 0; })
   .forEach(function (p) {
@@ -603,7 +647,7 @@ class LiveView:
         vis = self.vis
         self.scene.update(vis, twin.data)
         chair_m = quat_matrix(st.chair)
-        verts = overlay_vertices(st, frame, self.scene.laser_height)
+        verts = overlay_vertices(st, frame, self.scene.overlay_height)
         for spec in SPECS:
             if spec.key.startswith("path/"):
                 continue
@@ -655,16 +699,18 @@ def _planar(pose: np.ndarray, z: float) -> np.ndarray:
 class Recorder:
     """``on_step`` that keeps each step's arrays; :meth:`html` builds the animation.
 
-    Per step it copies the moving bodies' poses and keeps references to the (new each
-    step) feature and plan objects: a few microseconds. Overlays whose content does not
-    change from one step to the next become one object shown over the whole interval;
-    paths are drawn in pieces of ``path_chunk`` steps that appear as the chair gets there.
+    Per step it copies the moving bodies' poses and the SLAM state and keeps references
+    to the (new each step) feature and plan objects. At the end the bodies get meshcat
+    ``Animation`` tracks, and each overlay becomes *one* object holding every step's
+    vertices; a few lines of script in the page show, at each instant of the animation,
+    the range of that object's vertices that belongs to the current step (three.js
+    ``geometry.drawRange``). A 30 s run stays a few dozen objects.
     """
 
-    path_chunk: int = 5
     steps: list[StepState] = field(default_factory=list)
     scene: object | None = None
     twin: object | None = None
+    t_end: float = 0.0
     _framing: _Framing = field(default_factory=_Framing)
 
     def __call__(self, twin, pipe, sample) -> None:
@@ -673,20 +719,16 @@ class Recorder:
 
             self.scene = MeshcatScene(twin.model)
             self.twin = twin
-            self._first = self.scene.poses(twin.data)
         frame = self._framing.update(pipe, sample)
         self.steps.append(capture(twin, pipe, sample, self.scene, frame))
 
     @property
     def frame(self) -> np.ndarray | None:
+        """The SLAM frame in the world (true axle pose at door detection)."""
         return self._framing.frame
 
-    def final_poses(self) -> np.ndarray:
-        """The moving bodies' poses at the end (the twin may have stepped once more)."""
-        return self.scene.poses(self.twin.data)
-
     def build(self) -> RecordingWindow:
-        """The scene and its animation, in a :class:`RecordingWindow`."""
+        """The scene, its animation and the overlays' frame ranges, in a window."""
         if not self.steps:
             raise ValueError("nothing recorded")
         win = RecordingWindow()
@@ -697,59 +739,67 @@ class Recorder:
         times = [s.t for s in self.steps]
         poses = np.array([s.poses for s in self.steps])
         chair = np.array([s.chair for s in self.steps])
+        times_b = times
         if self.twin.time > times[-1] + 1e-9:  # stepped once more after the last call
-            end = self.final_poses()
+            end = scene.poses(self.twin.data)
             times_b = times + [float(self.twin.time)]
             poses = np.concatenate((poses, end[None]))
             chair = np.vstack((chair, end[scene.chair_index]))
-        else:
-            times_b = times
-        t_end = times_b[-1]
-        self.t_end = t_end
+        t_end = self.t_end = times_b[-1]
         anim = Animation(default_framerate=1)
         for i, node in enumerate(scene.moving):
             _track_poses(anim, vis[node.path].path, times_b, poses[:, i], t_end)
             vis[node.path].set_transform(quat_matrix(poses[0, i]))
-        for key in ("laser", "features"):
+        for key in ("laser", "features"):  # chair-frame overlays ride on the chair
             _track_poses(anim, vis[f"overlays/{key}"].path, times_b, chair, t_end)
             vis[f"overlays/{key}"].set_transform(quat_matrix(chair[0]))
-        per_step = [overlay_vertices(s, self.frame, scene.laser_height) for s in self.steps]
-        for spec in SPECS:
-            if not spec.key.startswith("path/"):
-                self._intervals(vis, anim, spec, [v[spec.key] for v in per_step], times, t_end)
-        self._paths(vis, anim, times, t_end)
+        series = self._series()
+        for key, (verts, _, _) in series.items():
+            vis[f"overlays/{key}"].set_object(overlay_object(SPEC[key], verts))
+        win.frames = {"times": [float(t) for t in times], "overlays": {
+            f"/meshcat/overlays/{k}": [start, count] for k, (_, start, count) in series.items()}}
         self._pose_marker(vis, anim, times, t_end)
         vis.set_animation(anim, play=True, repetitions=1)
         return win
 
-    def _intervals(self, vis, anim, spec: OverlaySpec, seq: list[np.ndarray], times,
-                   t_end: float) -> None:
-        """One object per run of equal content, visible over its interval only."""
-        start = 0
-        k = 0
-        for i in range(1, len(seq) + 1):
-            if i < len(seq) and np.array_equal(seq[i], seq[start]):
+    def _series(self) -> dict[str, tuple[np.ndarray, list[int], list[int]]]:
+        """Per overlay: all vertices, and per step the first vertex and how many."""
+        frame, z = self.frame, self.scene.overlay_height
+        per_step = [overlay_vertices(s, frame, z, plans=False) for s in self.steps]
+        out = {}
+        for spec in SPECS:
+            if spec.key.startswith(("path/", "plan/")):
                 continue
-            if len(seq[start]):
-                node = vis[f"overlays/{spec.key}/{k:04d}"]
-                node.set_object(overlay_object(spec, seq[start]))
-                _visibility(anim, node, times[start], times[i] if i < len(seq) else None,
-                            t_end)
-                k += 1
-            start = i
-
-    def _paths(self, vis, anim, times, t_end: float) -> None:
-        true = np.array([s.true_xy for s in self.steps])
-        est_i = [i for i, s in enumerate(self.steps) if s.est_xy is not None]
-        est = np.array([self.steps[i].est_xy for i in est_i]).reshape(-1, 2)
-        for key, pts, tt in (("path/true", true, times),
-                             ("path/estimated", est, [times[i] for i in est_i])):
-            n = self.path_chunk
-            for k, a in enumerate(range(0, len(pts) - 1, n)):
-                piece = pts[a: a + n + 1]
-                node = vis[f"overlays/{key}/{k:04d}"]
-                node.set_object(overlay_object(SPEC[key], _xyz(piece, OVERLAY_Z)))
-                _visibility(anim, node, tt[a + len(piece) - 1], None, t_end)
+            seq = [v[spec.key] for v in per_step]
+            out[spec.key] = _concat(seq)
+        # plans: one block per plan, repeated steps point at the same block
+        blocks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        nodes_seq, spline_seq = [], []
+        for st in self.steps:
+            if st.plan is not None and id(st.plan) not in blocks:
+                nodes, spline = _plan_arrays(st.plan, frame)
+                blocks[id(st.plan)] = (_xyz(nodes, OVERLAY_Z), _xyz(spline, OVERLAY_Z))
+            nodes_seq.append(id(st.plan) if st.plan is not None else None)
+            spline_seq.append(nodes_seq[-1])
+        for j, key in ((0, "plan/nodes"), (1, "plan/spline")):
+            order = list(blocks)
+            arrays = [blocks[b][j] for b in order]
+            verts, starts, counts = _concat(arrays)
+            where = {b: i for i, b in enumerate(order)}
+            ids = nodes_seq if j == 0 else spline_seq
+            out[key] = (verts, [starts[where[b]] if b is not None else 0 for b in ids],
+                        [counts[where[b]] if b is not None else 0 for b in ids])
+        # paths: the whole path once, drawn up to the current step
+        true = _xyz(np.array([s.true_xy for s in self.steps]), OVERLAY_Z)
+        out["path/true"] = (true, [0] * len(true), list(range(1, len(true) + 1)))
+        est_pts, counts = [], []
+        for s in self.steps:
+            if s.est_xy is not None:
+                est_pts.append(s.est_xy)
+            counts.append(len(est_pts))
+        est = _xyz(np.array(est_pts).reshape(-1, 2), OVERLAY_Z)
+        out["path/estimated"] = (est, [0] * len(counts), counts)
+        return out
 
     def _pose_marker(self, vis, anim, times, t_end: float) -> None:
         idx = [i for i, s in enumerate(self.steps) if s.slam is not None]
@@ -759,9 +809,13 @@ class Recorder:
         node.set_object(triad())
         mats = [_planar(_pose_world(self.steps[i].slam, self.frame), 0.05) for i in idx]
         rows = np.array([_matrix_pose7(m) for m in mats])
-        _track_poses(anim, node.path, [times[i] for i in idx], rows, t_end)
-        node.set_transform(mats[0])
-        _visibility(anim, node, times[idx[0]], None, t_end)
+        t_on = [times[i] for i in idx]
+        _track_poses(anim, node.path, t_on, rows, t_end)
+        node.set_transform(quat_matrix(rows[0]))
+        if t_on[0] > 1e-9:  # shown from the doorway's detection on
+            _clip(anim, node.path).tracks["visible"] = AnimationTrack(
+                "visible", "boolean", [0.0, t_on[0], t_end], [False, True, True])
+            node.set_property("visible", False)
 
     def html(self) -> str:
         """The whole run as one self-contained HTML page (meshcat's ``static_html``)."""
@@ -773,6 +827,14 @@ class Recorder:
 
         atomic_write_text(path, self.html())
         return Path(path)
+
+
+def _concat(seq: list[np.ndarray]) -> tuple[np.ndarray, list[int], list[int]]:
+    """Arrays one after the other, with the start and length of each."""
+    counts = [len(v) for v in seq]
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(int).tolist() if seq else []
+    verts = np.concatenate(seq) if seq else np.zeros((0, 3), np.float32)
+    return verts.astype(np.float32), starts, counts
 
 
 def _matrix_pose7(m: np.ndarray) -> np.ndarray:
@@ -801,22 +863,3 @@ def _track_poses(anim: Animation, path, times, poses: np.ndarray,
         "position", "vector3", tt, poses[:, :3].astype(float).tolist())
     q = poses[:, [4, 5, 6, 3]].astype(float)  # three.js wants (x, y, z, w)
     clip.tracks["quaternion"] = AnimationTrack("quaternion", "quaternion", tt, q.tolist())
-
-
-def _visibility(anim: Animation, node, t_on: float, t_off: float | None,
-                t_end: float) -> None:
-    """A node visible from ``t_on`` until ``t_off`` (to the end when None); the track
-    runs to ``t_end`` so that every clip of the recording has the same duration."""
-    frames, values = [0.0], [t_on <= 1e-9]
-    if t_on > 1e-9:
-        frames.append(float(t_on))
-        values.append(True)
-    if t_off is not None:
-        frames.append(float(t_off))
-        values.append(False)
-    if t_end > frames[-1] + 1e-9:
-        frames.append(float(t_end))
-        values.append(values[-1])
-    _clip(anim, node.path).tracks["visible"] = AnimationTrack("visible", "boolean", frames,
-                                                              values)
-    node.set_property("visible", bool(values[0]))

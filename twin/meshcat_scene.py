@@ -188,6 +188,11 @@ class MeshcatScene:
         """Row of the chair body in :meth:`poses`."""
         laser = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, CHAIR_PREFIX + "laser")
         self.laser_height = float(m.site_pos[laser][2]) if laser >= 0 else 0.3
+        tops = [float(m.geom_pos[g][2] + m.geom_size[g][2]) for g in range(m.ngeom)
+                if m.geom_bodyid[g] == 0 and m.geom_group[g] == 0
+                and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
+        self.overlay_height = max(tops, default=1.0) + 0.05
+        """Height (m) at which 2-D overlays are drawn: just above the walls, seen from above."""
 
     # ------------------------------------------------------------------ drawing
     def draw(self, vis, data: mujoco.MjData) -> None:
