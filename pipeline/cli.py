@@ -30,6 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-adapt", action="store_true", help="keep θ̂ fixed at θ̂0")
     p.add_argument("--plot", metavar="RUN.png", help="draw the run from above")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from pipeline.cli_view import add_run_arguments  # --meshcat, --record (pipeline.view)
+
+    add_run_arguments(p)
     p.set_defaults(func=cmd_run)
 
 
@@ -109,9 +112,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         from twin.logs import TRUTH_COLUMNS, LogWriter
 
         log = LogWriter(args.log, extra_columns=TRUTH_COLUMNS)
+    from pipeline.cli_view import run_view
+
     try:
-        with Progress(f"run {sc.name}", enabled=None if not args.quiet else False) as bar:
-            result = run_scenario(sc, seed=args.seed, config=cfg, log=log, progress=bar)
+        with run_view(args) as on_step, \
+                Progress(f"run {sc.name}", enabled=None if not args.quiet else False) as bar:
+            result = run_scenario(sc, seed=args.seed, config=cfg, log=log, progress=bar,
+                                  on_step=on_step)
     except BaseException as exc:
         if log is not None:
             log.abort(exc)
