@@ -92,9 +92,10 @@ def test_example_file_loads_with_a_good_and_a_bad_set():
 
     gf = load_gains(EXAMPLE)
     names = [s.name for s in gf.sets]
-    assert names == ["default", "ka2_too_high"]
-    ka2 = [s.config.gains.KA2_inv[0, 0] for s in gf.sets]
-    assert ka2[1] > 100 * ka2[0]
+    assert names == ["careful", "ka2_too_high"]
+    good, bad = (s.config for s in gf.sets)
+    assert bad.gains.KA2_inv[0, 0] > 100 * good.gains.KA2_inv[0, 0]
+    assert bad.limits == good.limits  # K_A2 is the only difference
 
 
 def test_format_example_in_the_gains_docstring_loads(tmp_path):
@@ -203,7 +204,7 @@ def test_example_good_set_passes_and_bad_set_fails_on_100_runs(tmp_path, capsys)
     doc = json.loads(out.read_text())
     sets = {s["gain_set"]: s for s in doc["sets"]}
     assert rc == 1 and doc["finished"] == 200
-    good, bad = sets["default"], sets["ka2_too_high"]
+    good, bad = sets["careful"], sets["ka2_too_high"]
     assert good["runs"] == bad["runs"] == 100
     assert good["passed"], good["reasons"]
     assert good["errors"] == 0 and good["collisions"] == 0
