@@ -163,7 +163,7 @@ def _worker_init() -> None:
             pass
 
 
-def _warm() -> int:
+def _warm(_: object = None) -> int:
     return os.getpid()
 
 
