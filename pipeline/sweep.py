@@ -311,11 +311,19 @@ def _dask(tasks: list[RunTask], scheduler, chunk: int, col: _Collector,
         chunks = _chunks(tasks, chunk)
         futures = [client.submit(run_chunk, ch, pure=False) for ch in chunks]
         owner = {f.key: ch for f, ch in zip(futures, chunks, strict=True)}
-        for f in as_completed(futures):
+        ac = as_completed(futures)
+        for f in ac:
             ch = owner[f.key]
             try:
                 rows = f.result()
             except Exception as exc:  # noqa: BLE001 - KilledWorker and the like
+                if len(ch) > 1:  # find the run at fault: resubmit them one by one
+                    for t in ch:
+                        g = client.submit(run_chunk, [t], pure=False)
+                        owner[g.key] = [t]
+                        futures.append(g)
+                        ac.add(g)
+                    continue
                 rows = [error_row(t, f"{type(exc).__name__}: {exc}") for t in ch]
             for t, row in zip(ch, rows, strict=True):
                 col.add(t, row)

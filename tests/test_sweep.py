@@ -166,3 +166,19 @@ def test_scheduler_sweep_of_100_runs_matches_the_pool():
                                   dashboard_address=None, host="127.0.0.1") as cluster:
         dask = run_sweep(tasks, scheduler=cluster.scheduler_address)
     assert len(pool.rows) == 100 and pool.rows == dask.rows
+
+
+@pytest.mark.slow
+def test_dask_worker_that_dies_is_reported_with_its_seed():
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    tasks = make_tasks(_sets(), DIST, 4, faults={1: "crash"})
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     dashboard_address=None, host="127.0.0.1") as cluster:
+        res = run_sweep(tasks, scheduler=cluster.scheduler_address, chunk=2)
+    assert [r["seed"] for r in res.rows] == [0, 1, 2, 3]
+    assert "KilledWorker" in res.rows[1]["error"]
+    # the run that shared a chunk with the crash was re-run on its own and is fine
+    assert all(r["error"] is None for r in res.rows if r["seed"] != 1), res.rows
