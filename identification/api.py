@@ -167,7 +167,7 @@ def identify_segments(fit: list[Segment], held: list[Segment] | None = None, *,
 
 def identify(paths: Sequence[str | os.PathLike[str]], method: str = "casadi", *,
              holdout: float = 0.2, cmd_topic: str = "/cmd_vel", odom_topic: str = "/odom",
-             gap_factor: float = 3.0, window: float = 0.0,
+             gap_factor: float = 3.0, window: float | None = None,
              substeps: int = SUBSTEPS) -> IdentificationResult:
     """Identify θ1…θ6 from log files (CSV or MCAP; several files = several experiments).
 
@@ -177,7 +177,8 @@ def identify(paths: Sequence[str | os.PathLike[str]], method: str = "casadi", *,
         holdout: fraction of each file's time span, at its end, kept for scoring.
         cmd_topic, odom_topic: MCAP topics of the commands and the odometry.
         gap_factor: a time step above this × the median step splits a segment.
-        window: encoder averaging window (s) of the measurement model; 0 = instantaneous.
+        window: encoder averaging window (s) of the measurement model; 0 = instantaneous;
+            ``None``: what the logs record (the twin's do), else 0.
         substeps: RK4 substeps per sample (raised automatically if θ2/θ6 needs it).
     """
     if not paths:
@@ -190,5 +191,10 @@ def identify(paths: Sequence[str | os.PathLike[str]], method: str = "casadi", *,
                                               odom_topic=odom_topic, gap_factor=gap_factor)
     fit, held = split_holdout(experiments, holdout)
     source = str(paths[0]) if len(paths) == 1 else ", ".join(map(str, paths))
+    if window is None:
+        from identification.logs import recorded_encoder_window
+
+        found = {recorded_encoder_window(p) for p in paths} - {None}
+        window = found.pop() if len(found) == 1 else 0.0
     return identify_segments(fit, held, method=method, window=window, substeps=substeps,
                              source=source)

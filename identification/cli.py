@@ -30,8 +30,9 @@ def register(subparsers) -> None:
                    help="fraction of each log (its end) held out for the fit (default 0.2)")
     p.add_argument("--gap-factor", type=float, default=3.0, metavar="K",
                    help="a time step > K × the median splits a segment (default 3)")
-    p.add_argument("--window", type=float, default=0.0, metavar="S",
-                   help="encoder averaging window of the measurement model (s; default 0)")
+    p.add_argument("--window", type=float, default=None, metavar="S",
+                   help="encoder averaging window of the measurement model (s; default: "
+                   "what the log records — the twin's logs do — else 0, instantaneous)")
     p.set_defaults(func=run)
 
 
@@ -41,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0.0 <= args.holdout < 1.0:
         raise InputError("<argument>", "--holdout", f"{args.holdout} is not in [0, 1)")
-    if not 0.0 <= args.window < 0.1:
+    if args.window is not None and not 0.0 <= args.window < 0.1:
         raise InputError("<argument>", "--window", f"{args.window} s; expected 0 ≤ S < 0.1")
     res = identify(args.logs, args.method, holdout=args.holdout, cmd_topic=args.cmd_topic,
                    odom_topic=args.odom_topic, gap_factor=args.gap_factor,

@@ -324,3 +324,36 @@ def split_holdout(experiments: list[Experiment], fraction: float
             if len(seg) - k >= MIN_SEGMENT:
                 held.append(seg.slice(slice(k, None)))
     return fit, held
+
+
+def recorded_encoder_window(path: str | os.PathLike[str]) -> float | None:
+    """The encoder averaging window a log says it was recorded with, if it says.
+
+    CSV: an ``encoder_window`` column (seconds, first data row). MCAP: the metadata
+    record ``wheelchair_twin`` with key ``encoder_window``. Logs from the twin carry it;
+    a real chair's usually do not (``None``).
+    """
+    from twin.logs import ENCODER_WINDOW_COLUMN, METADATA_NAME
+
+    p = Path(path)
+    try:
+        if p.suffix.lower() == ".csv":
+            with p.open(encoding="utf-8-sig", newline="") as fh:
+                reader = csv.reader(fh)
+                header = [h.strip() for h in next(reader, [])]
+                if ENCODER_WINDOW_COLUMN not in header:
+                    return None
+                row = next(reader, None)
+                return float(row[header.index(ENCODER_WINDOW_COLUMN)]) if row else None
+        if p.suffix.lower() == ".mcap":
+            from mcap.reader import make_reader
+
+            with p.open("rb") as fh:
+                for record in make_reader(fh).iter_metadata():
+                    if record.name == METADATA_NAME and ENCODER_WINDOW_COLUMN in record.metadata:
+                        return float(record.metadata[ENCODER_WINDOW_COLUMN])
+    except (OSError, ValueError, IndexError, StopIteration):
+        return None
+    except Exception:  # a broken bag: read_mcap reports it properly
+        return None
+    return None

@@ -1,5 +1,9 @@
 """Twin calibration: physical constants of a chair whose physics implies a given θ.
 
+The centre of mass is kept at least ``MIN_B`` ahead of the axle (else the chair rocks
+back onto its anti-tip rollers under acceleration) and the motor's resistance and
+constants stay those of the default chair.
+
 Inverse of :func:`twin.chair.theta_from_physics`: a bounded nonlinear least-squares fit
 (scipy ``least_squares``, trust-region reflective) of the servo gains (kPT, kPR, kDT),
 the wheel-axis inertia and friction (Ie, Be) and the occupant's mass, position and yaw
@@ -31,13 +35,14 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "kpt": (5.0, 5000.0),
     "kpr": (5.0, 20000.0),
     "kdt": (0.0, 2000.0),
-    "wheel_inertia": (0.01, 3.0),
+    "wheel_inertia": (0.1, 3.0),
     "wheel_damping": (0.0, 5.0),
-    "occupant_mass": (20.0, 200.0),
+    "occupant_mass": (40.0, 150.0),
     "occupant_x": (-0.15, 0.30),
     "occupant_gyration": (0.12, 0.40),
-    "motor_ra": (0.2, 10.0),
 }
+#: smallest centre-of-mass offset ahead of the axle (m): backward tipping margin.
+MIN_B = 0.045
 #: tolerances for "met": relative for θ1, θ2, θ4, θ6; absolute for θ3, θ5.
 REL_TOL = 0.01
 ABS_TOL = 0.001
@@ -80,7 +85,7 @@ def calibrate(theta: np.ndarray, *, base: ChairParameters | None = None,
     base_mp, spin = _base_mass(base)
     lo = np.array([BOUNDS[n][0] for n in names])
     hi = np.array([BOUNDS[n][1] for n in names])
-    scale = np.where(np.abs(theta) > 0.05, np.abs(theta), 0.02)  # relative / absolute
+    scale = np.where(np.abs(theta) > 0.05, np.abs(theta), 0.05)  # relative / absolute
 
     def params(x: np.ndarray) -> ChairParameters:
         return base.replace(**dict(zip(names, map(float, x), strict=True)))
@@ -91,7 +96,12 @@ def calibrate(theta: np.ndarray, *, base: ChairParameters | None = None,
         return theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin), mp)
 
     def residual(x: np.ndarray) -> np.ndarray:
-        return (theta_of(x) - theta) / scale
+        p = params(x)
+        mp = _with_occupant(base_mp, p.occupant_mass, p.occupant_x, p.occupant_gyration)
+        # the centre of mass must stay MIN_B ahead of the axle, or the chair rocks back
+        # onto its anti-tip rollers when it accelerates (and stops being a unicycle)
+        tip = 100.0 * max(0.0, MIN_B - mp.b)
+        return np.append((theta_of(x) - theta) / scale, tip)
 
     x0 = np.clip(np.array([getattr(base, n) for n in names]), lo, hi)
     best = None

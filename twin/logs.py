@@ -40,6 +40,10 @@ from twin.observation import Encoders, GroundTruth, Scan
 
 BASE_COLUMNS = ("t", "u_ref", "w_ref", "u", "w")
 #: Extra CSV columns that :meth:`LogWriter.write` fills from the ground truth.
+#: name of the MCAP metadata record with facts about the recording (e.g. the encoder
+#: window, key ``encoder_window`` in seconds); CSV logs carry the same as a column.
+METADATA_NAME = "wheelchair_twin"
+ENCODER_WINDOW_COLUMN = "encoder_window"
 TRUTH_COLUMNS = ("truth_x", "truth_y", "truth_psi", "truth_u", "truth_w")
 
 CMD_TOPIC = "/cmd_vel"
@@ -188,7 +192,8 @@ class LogWriter:
     """
 
     def __init__(self, path: str | os.PathLike[str], *,
-                 extra_columns: Sequence[str] = ()) -> None:
+                 extra_columns: Sequence[str] = (),
+                 metadata: Mapping[str, str] | None = None) -> None:
         self.path = Path(path)
         suffix = self.path.suffix.lower()
         if suffix not in (".csv", ".mcap"):
@@ -215,6 +220,8 @@ class LogWriter:
 
             fh = self._stack.enter_context(atomic_write(self.path, "wb"))
             self._mcap = Writer(fh)
+            if metadata:
+                self._mcap.add_metadata(METADATA_NAME, {k: str(v) for k, v in metadata.items()})
             self._schemas = {
                 "twist": self._mcap.register_msgdef("geometry_msgs/msg/Twist", TWIST_MSGDEF),
                 "odom": self._mcap.register_msgdef("nav_msgs/msg/Odometry", ODOMETRY_MSGDEF),

@@ -35,6 +35,7 @@ CHUNK_STEPS = 10
 LASER_GROUPS = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)
 CLEARANCE_RADIUS = 3.0  # m: obstacles farther than this from the chair are not measured
 PERSON_YIELD = 0.15  # m: a person does not step closer than this to the chair
+PERSON_SPEED = 1.5  # m/s: a person catches up with its path at most this fast
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,6 @@ class Twin:
         self._is_obstacle = np.zeros(m.ngeom, bool)
         self._is_obstacle[self._obstacles] = True
         self._static_boxes: tuple[np.ndarray, np.ndarray] | None = None
-        self._person_clock = 0.0
         self._person_mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p)]
                               for p in scene.people]
         nz = scenario.noise
@@ -227,6 +227,20 @@ class Twin:
             best = min(best, dist)
         return best if best < CLEARANCE_RADIUS else math.inf
 
+    def linear_step_limits(self, fraction: float = 0.8) -> tuple[float, float]:
+        """Largest steps of (u_ref, ω_ref) that keep the motor current under ``fraction``
+        of its limit: the servo asks for (kPT|Δu| + kPR|Δω|)/Ra amperes."""
+        m = self.model
+
+        def numeric(n: str) -> np.ndarray:
+            i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, CHAIR_PREFIX + n)
+            return m.numeric_data[m.numeric_adr[i]: m.numeric_adr[i] + m.numeric_size[i]]
+
+        ra, _ka, _kb, _ie, _be, i_max = numeric("motor")
+        kpt, kpr = numeric("servo")[:2]
+        amps = fraction * i_max * ra
+        return float(amps / kpt), float(amps / kpr)
+
     def obstacle_outlines(self) -> list[np.ndarray]:
         """(4, 2) world outlines of the static box obstacles (walls, furniture), for plots."""
         m, d = self.model, self.data
@@ -287,24 +301,30 @@ class Twin:
         return self.data.qvel[0:2].copy()
 
     def _place_people(self, t: float) -> None:
-        """Move the person along its path on its own clock, which stops while its next
-        step would bring it within ``PERSON_YIELD`` of the chair's outline: people wait
-        for a wheelchair rather than walk into it (the chair, not the script, must avoid
-        collisions, but a scripted body that walks through a stopped chair is no test)."""
+        """Move the person towards where its path says it is at ``t``, at walking pace
+        (at most ``PERSON_SPEED``), except that it does not step closer than
+        ``PERSON_YIELD`` to the chair's outline: people wait for a wheelchair rather
+        than walk into it. Its clock runs on while it waits, so a pause in its path ends
+        on time and it goes on from where it stood."""
         person = self.scenario.person
         if person is None:
             return
+        pos = self.data.mocap_pos[self._person_mocap[0]]
+        target = person.position(t)
         if t <= 0.0:
-            self._person_clock = 0.0
-        dt = CHUNK_STEPS * self.model.opt.timestep
-        here = self.data.mocap_pos[self._person_mocap[0]][:2].copy()
-        nxt = person.position(self._person_clock + dt)
+            pos[:2] = target
+            return
+        here = pos[:2].copy()
+        step = target - here
+        reach = PERSON_SPEED * CHUNK_STEPS * self.model.opt.timestep
+        dist = float(np.hypot(*step))
+        if dist > reach:
+            step *= reach / dist
+        nxt = here + step
         gap_next = self._footprint_distance(nxt) - person.radius
-        gap_here = self._footprint_distance(here) - person.radius
-        if t > 0.0 and gap_next < PERSON_YIELD and gap_next < gap_here:
+        if gap_next < PERSON_YIELD and gap_next < self._footprint_distance(here) - person.radius:
             return  # wait
-        self._person_clock += dt if t > 0.0 else 0.0
-        self.data.mocap_pos[self._person_mocap[0]][:2] = person.position(self._person_clock)
+        pos[:2] = nxt
 
     def _footprint_distance(self, p: np.ndarray) -> float:
         """2-D distance from a point to the chair's footprint rectangle."""

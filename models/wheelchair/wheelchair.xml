@@ -19,7 +19,7 @@
         <geom contype="0" conaffinity="0" mass="0" group="3"/>
       </default>
       <default class="tyre">
-        <geom contype="1" conaffinity="1" condim="3" rgba="0.1 0.1 0.1 0.0"/>
+        <geom contype="1" conaffinity="1" condim="3" priority="1" solref="0.004 1" rgba="0.1 0.1 0.1 0.0"/>
       </default>
       <default class="footprint">
         <geom type="box" contype="2" conaffinity="2" mass="0" rgba="0.2 0.4 0.8 0.0"/>
