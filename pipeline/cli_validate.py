@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "validate", help="validate controller gains over many random scenarios (Monte Carlo)",
         description="Run every gain set of GAINS.toml on the file's randomized scenario "
-        "distribution and judge it against the file's criteria: success rate (with a 95 %% "
+        "distribution and judge it against the file's criteria: success rate (with a 95 % "
         "Wilson interval), zero collisions, comfort limits in every crossed run. Exit 0 "
         "when every set passes, 1 when one fails, 2 on bad input, 130 on Ctrl-C.")
     p.add_argument("gains", metavar="GAINS.toml", help="gains file (models/gains/example.toml)")
