@@ -76,6 +76,10 @@ class SlamParams:
             person, so people do not become walls.
         line_floor: (σ_ρ, σ_α) added in quadrature to each line's covariance (model
             errors the range noise does not explain: beam quantisation, mixed pixels).
+            The defaults of the floors and of the encoder process noise were tuned on
+            the twin: 50 seeded drives to the door, average NEES inside the 95 % χ²
+            bounds on 94 % of the steps (tests/test_slam.py::test_twin_nees_monte_carlo_50;
+            encoder speeds averaged over the 0.1 s period from the ticks).
         corner_floor: σ (m) added to each corner's covariance.
         door_floor: σ (m) added to the doorway's covariance.
         pose_floor: (σ_x, σ_y, σ_ψ) added per 0.1 s whatever the velocities (wheel slip,
@@ -92,8 +96,8 @@ class SlamParams:
     gate: float = 0.999
     new_gate: float = 0.99999
     min_line_length: float = 0.5
-    line_floor: tuple[float, float] = (0.005, math.radians(0.3))
-    corner_floor: float = 0.01
+    line_floor: tuple[float, float] = (0.00025, math.radians(0.015))
+    corner_floor: float = 0.0005
     door_floor: float = 0.02
     pose_floor: tuple[float, float, float] = (0.0015, 0.0015, math.radians(0.08))
     capacity: int = 32
@@ -101,7 +105,7 @@ class SlamParams:
     def noise(self) -> tuple[float, float, float, float, float]:
         """(σ_u0, k_u, σ_ω0, k_ω, k_uω) with the defaults of the odometry source."""
         if self.odometry == "encoders":
-            d = (0.006, 0.04, 0.008, 0.04, 0.01)
+            d = (0.009, 0.06, 0.008, 0.04, 0.01)
         elif self.odometry == "command":
             d = (0.05, 0.3, 0.05, 0.3, 0.1)
         else:

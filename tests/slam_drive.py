@@ -23,7 +23,9 @@ def drive(seed: int, odometry: str = "encoders", steps: int = 120, stop: float =
     errs, nes = [], []
     u_cmd = w_cmd = 0.0
     dt = 0.1
+    ticks = None
     for _ in range(steps):
+        prev_ticks, ticks = ticks, obs.encoders.ticks.copy()
         f = extract(obs.scan)
         d = detect(obs.scan, f)
         if not slam.started:
@@ -34,7 +36,12 @@ def drive(seed: int, odometry: str = "encoders", steps: int = 120, stop: float =
             T0 = tw.truth().axle.copy()
         else:
             if odometry == "encoders":
-                slam.predict(obs.encoders.u, obs.encoders.w, dt)
+                # average over the period from the change of ticks, as the closed loop
+                # does (the encoders' own u, ω cover only their last 20 ms)
+                dphi = (ticks - prev_ticks) * (2 * np.pi / obs.encoders.ticks_per_rev)
+                r, track = tw.chair.wheel_radius, tw.chair.track
+                slam.predict(r * (dphi[0] + dphi[1]) / (2 * dt),
+                             r * (dphi[0] - dphi[1]) / (track * dt), dt)
             else:
                 slam.predict(u_cmd, w_cmd, dt)
             slam.update(f, d)

@@ -26,9 +26,13 @@ def simulate(seed: int, steps: int = 40, odometry: str = "encoders"):
     rng = np.random.default_rng(seed)
     walls = room()
     pose = np.array([2.0, 1.0, np.pi / 2 + 0.2])
-    # the process noise the simulation really has (velocity noise σ = 3 mm/s, 3 mrad/s)
+    # the process noise the simulation really has (velocity noise σ = 3 mm/s, 3 mrad/s),
+    # and the measurement floors this ray caster's extraction errors need (its walls are
+    # ideal thin lines, cast without beam divergence; the twin needs much smaller floors,
+    # the defaults, tuned on its 50-run NEES below)
     slam = Slam(SlamParams(odometry=odometry, sigma_u0=0.003, k_u=0.0, sigma_w0=0.003,
-                           k_w=0.0, k_uw=0.0, pose_floor=(1e-5, 1e-5, 1e-6)))
+                           k_w=0.0, k_uw=0.0, pose_floor=(1e-5, 1e-5, 1e-6),
+                           line_floor=(0.005, np.radians(0.3)), corner_floor=0.01))
     sc = cast(walls, pose, mount=MOUNT, rng=rng)
     f = extract(sc)
     d = detect(sc, f)
@@ -116,9 +120,6 @@ def test_twin_drive_pose_error_at_the_door(odometry):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="NEES too high in the first steps after start (the encoders' 20 ms "
-                   "velocity window vs the 0.1 s prediction step); see issue 4 report",
-                   strict=False)
 def test_twin_nees_monte_carlo_50():
     pytest.importorskip("twin.sim")
     from slam_drive import drive
