@@ -28,7 +28,10 @@ W_LIMIT = 1.0
 # ask for less, Twin.linear_step_limits). The default chair's stiff yaw servo asks for
 # 257 A per rad/s of ω error: a 0.19 rad/s step stays under 80 % of its 60 A limit, a
 # larger one saturates the motors and the chair no longer follows the (linear) θ model.
-DU_MAX = 0.5
+# A 0.15 m/s step of u_ref starts an acceleration of about 0.15/(θ1/θ4) ≈ 0.45 m/s²:
+# with the centre of mass only a few cm ahead of the axle, much more rocks the chair back
+# onto its anti-tip rollers (a wheelie), which no θ model describes — nor a safe drive.
+DU_MAX = 0.15
 DW_MAX = 0.3
 
 
