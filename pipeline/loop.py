@@ -179,11 +179,24 @@ class DoorCrossing:
         need_plan = self.path is None or self.path.blocked or self.path.trajectory is None
         if not need_plan and dist > cfg.stop_replanning_within and to_door < 0:
             need_plan = self.path.reached_first_node(pose_h[:2], cfg.replan_tol)
-        if need_plan and scan is not None and (dist > cfg.stop_replanning_within or
-                                               self.path is None or self.path.blocked):
+        # after a stop, plan again only once the chair is (nearly) at rest, so that the
+        # new trajectory never starts against the chair's own motion (e.g. backing off)
+        at_rest = (abs(enc.u) < 0.03 and abs(enc.w) < 0.05 and abs(self._last_cmd[0]) < 0.02
+                   and abs(self._last_cmd[1]) < 0.05)
+        settled = (self.phase == "track" and self.path is not None) or at_rest
+        if need_plan and scan is not None and settled and (
+                dist > cfg.stop_replanning_within or self.path is None or self.path.blocked):
             self._plan(scan, pose_h, door_g, normal_g, t)
+        if self.path is None and not obstacle and not settled:
+            # e.g. the door was found while turning in place: come to rest first
+            u_last, w_last = self._last_cmd
+            du = cfg.stop_decel * DT
+            return self._command(math.copysign(max(0.0, abs(u_last) - du), u_last),
+                                 math.copysign(max(0.0, abs(w_last) - 2 * du), w_last))
         if obstacle or self.path is None or self.path.blocked:
-            return self._wait(t, "obstacle ahead" if obstacle else self.path.reason)
+            reason = "obstacle ahead" if obstacle else (
+                self.path.reason if self.path is not None else "stopping")
+            return self._wait(t, reason)
         self.blocked_since = None
         self._backed = 0.0
         self.phase = "track"
@@ -219,11 +232,13 @@ class DoorCrossing:
             not self.path.blocked and self.phase == "track"
         if moving:
             start = self.path.trajectory.state(t)
-        else:  # after a stop: from where the chair is and how it moves now
+        elif self._measured[0] > 0.05:  # after a stop: as the chair moves now
             from pipeline.control import J_matrix
 
             start = DesiredState(t, pose_h[:2].copy(), J_matrix(pose_h[2], self.chair.control_point)
                                  @ np.array(self._measured), np.zeros(2))
+        else:  # at rest (or creeping back): start at rest, along the heading
+            start = None
         if moving and self._still_clear(scan, t, door_g):
             self._kept += 1  # the current path is still free: keep it (module doc)
             self._planned_door = door_g.copy()
@@ -337,14 +352,16 @@ class DoorCrossing:
             self.phase = "done"
         cfg = self.config
         waited = t - self.blocked_since
+        du = cfg.stop_decel * DT
+        u_last, w_last = self._last_cmd
         if waited > cfg.backoff_after and self._backed < cfg.backoff_distance:
             # make room: someone may be waiting for the chair as it waits for them
             self._backed += abs(self._measured[0]) * DT
-            return self._command(-cfg.backoff_speed, 0.0)
+            return self._command(max(-cfg.backoff_speed, u_last - du), 0.0)
         if urgent:
             return self._command(0.0, 0.0)
-        du = self.config.stop_decel * DT
-        u_last, w_last = self._last_cmd
+        if u_last < 0.0:  # ending a back-off: ease out of it
+            return self._command(min(0.0, u_last + du), 0.0)
         u = math.copysign(max(0.0, abs(u_last) - du), u_last)
         w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
         return self._command(u, w)
