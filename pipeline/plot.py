@@ -68,7 +68,9 @@ def plot_run(result, path: str | Path) -> Path:
         loc = pipe.localizer
         segs = getattr(loc, "segments", None)
         if segs is not None and len(segs):
-            for k, seg in enumerate(np.asarray(segs, float).reshape(-1, 2, 2)):
+            pieces = [np.asarray(g, float).reshape(-1, 2, 2) for g in segs if len(g)]
+            flat = np.concatenate(pieces) if pieces else np.zeros((0, 2, 2))
+            for k, seg in enumerate(flat):
                 w = _to_world(frame, seg)
                 ax.plot(w[:, 0], w[:, 1], color="k", lw=2, zorder=6,
                         label="SLAM walls (secondary map)" if k == 0 else None)
