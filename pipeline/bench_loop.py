@@ -39,5 +39,7 @@ def run(repeats: int = 3) -> dict:
         loop.append(sim / wall)
         phys.append(sim / pwall)
         ratio.append(pwall / wall)
-    return {"loop_rtf": statistics.median(loop), "physics_rtf": statistics.median(phys),
+    # ``physics_rtf`` is the twin bench's key (same scene); this block's own paired
+    # baseline is reported as ``loop_physics_rtf``
+    return {"loop_rtf": statistics.median(loop), "loop_physics_rtf": statistics.median(phys),
             "loop_over_physics": statistics.median(ratio)}
