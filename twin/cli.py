@@ -37,14 +37,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:
-                continue
-            raise
-        module.register(sub)
+        module = import_if_present(name)
+        if module is not None:
+            module.register(sub)
     return parser
+
+
+def import_if_present(name: str):
+    """The module ``name``, or ``None`` if it does not exist (an error inside it raises)."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if exc.name == name:
+            return None
+        raise
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import sys
 from pathlib import Path
@@ -11,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from twin.atomic import atomic_write_text
+from twin.cli import import_if_present
 from twin.errors import InputError
 
 #: modules whose ``run() -> dict`` make up ``wheelchair-twin bench`` (missing ones skipped)
@@ -145,12 +145,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for name in BENCH_MODULES:
         if args.only and name not in args.only and name.split(".")[-1] not in args.only:
             continue
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:
-                continue
-            raise
+        module = import_if_present(name)
+        if module is None:
+            continue
         print(f"running {name} …", file=sys.stderr)
         results.update(module.run())
     width = max((len(k) for k in results), default=0)
