@@ -291,8 +291,10 @@ class Slam:
         # M = P Hᵀ using only the pose and feature columns
         M = P[:n, :3] @ Hv.T + P[:n, k : k + 2] @ Hf.T
         S = Hv @ M[:3] + Hf @ M[k : k + 2] + R
-        S = 0.5 * (S + S.T)
-        Si = np.linalg.inv(S)
+        s01 = 0.5 * (S[0, 1] + S[1, 0])
+        S[0, 1] = S[1, 0] = s01
+        det = S[0, 0] * S[1, 1] - s01 * s01  # closed-form 2×2 inverse: no LAPACK call
+        Si = np.array([[S[1, 1], -s01], [-s01, S[0, 0]]]) / det
         d2 = float(nu @ Si @ nu)
         if d2 > gate:
             return False
@@ -392,12 +394,15 @@ class Slam:
 
     def _extend(self, k: int, seg: np.ndarray) -> None:
         """Add a measured segment (chair frame) to the secondary map of line slot k."""
-        x, y, psi = self._x[:3]
+        x, y, psi = (float(v) for v in self._x[:3])
         c, s = math.cos(psi), math.sin(psi)
-        w = np.column_stack((x + c * seg[:, 0] - s * seg[:, 1], y + s * seg[:, 0] + c * seg[:, 1]))
-        a = self._x[k + 1]
-        t = np.array([-math.sin(a), math.cos(a)])
-        s0, s1 = sorted((float(w[0] @ t), float(w[1] @ t)))
+        a = float(self._x[k + 1])
+        tx, ty = -math.sin(a), math.cos(a)
+        (p0x, p0y), (p1x, p1y) = seg.tolist()
+        # tangent coordinate of each endpoint, in the global frame
+        u0 = (x + c * p0x - s * p0y) * tx + (y + s * p0x + c * p0y) * ty
+        u1 = (x + c * p1x - s * p1y) * tx + (y + s * p1x + c * p1y) * ty
+        s0, s1 = (u0, u1) if u0 <= u1 else (u1, u0)
         iv = self._intervals[(k - 5) // 2]
         iv.append([s0, s1])
         iv.sort()
