@@ -16,12 +16,6 @@ from pipeline.doorway import Doorway
 from pipeline.features import Features
 
 
-def chair_to_global(pose: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """A chair-frame point (x forward, y left) in the frame of ``pose`` = (x, y, ψ)."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    return np.array([pose[0] + c * p[0] - s * p[1], pose[1] + s * p[0] + c * p[1]])
-
-
 class OdometryLocalizer:
     """Pose of the axle centre by integrating the encoders' (u, ω) (paper eq. 2, a = 0)."""
 

@@ -171,7 +171,7 @@ class DoorCrossing:
             return self._command(0.0, 0.0)
         pose_h = self.pose_h()
         door_g = np.asarray(self.localizer.door, float)
-        normal_g = self._normal_global()
+        normal_g = self._door_normal  # the global frame is the chair frame at detection
         to_door = float((pose_h[:2] - door_g) @ normal_g)  # < 0 before the door line
         dist = float(np.hypot(*(pose_h[:2] - door_g)))
 
@@ -223,9 +223,6 @@ class DoorCrossing:
         r, d = self.chair.wheel_radius, self.chair.track
         return (float(r * (dphi[0] + dphi[1]) / (2 * DT)),
                 float(r * (dphi[0] - dphi[1]) / (d * DT)))
-
-    def _normal_global(self) -> np.ndarray:
-        return self._door_normal  # the global frame is the chair frame at detection
 
     def _plan(self, scan: Scan, pose_h, door_g, normal_g, t: float) -> None:
         moving = self.path is not None and self.path.trajectory is not None and \
