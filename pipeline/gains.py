@@ -47,7 +47,6 @@ max_speed_near_door_mps = 0.6
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,7 +56,7 @@ from pipeline.comfort import ComfortLimits
 from pipeline.control import Gains, _adaptation_scale
 from pipeline.loop import LoopConfig
 from pipeline.trajectory import Limits
-from twin.errors import InputError
+from twin.errors import InputError, read_toml
 
 GAIN_KEYS = {"K1", "K2", "KA1", "KA2", "C_V3", "S_A", "theta_floor", "theta0", "adapt",
              "switching", "v_max", "v_slow", "a_max", "j_max", "localization"}
@@ -188,14 +187,7 @@ def gain_set(src: Path, name: str, d: dict) -> GainSet:
 def load_gains(path: str | Path) -> GainsFile:
     """Load and validate a gains file (module doc for the format)."""
     src = Path(path)
-    if not src.exists():
-        raise InputError(src, "", "no such file")
-    try:
-        doc = tomllib.loads(src.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(src, "", f"not valid TOML ({exc})") from None
-    except UnicodeDecodeError:
-        raise InputError(src, "", "not a UTF-8 text file") from None
+    doc = read_toml(src)
     for k in doc:
         if k not in ("gains", "scenarios", "criteria", "runs"):
             raise InputError(src, k, "unknown field; expected gains, scenarios, criteria, runs")

@@ -29,3 +29,19 @@ class InputError(Exception):
     def __str__(self) -> str:
         where = f"{self.source}: {self.field}" if self.field else self.source
         return f"{where}: {self.message}"
+
+
+def read_toml(path: str | PathLike[str]) -> dict:
+    """Parse a user's TOML file, or raise :class:`InputError` naming it and what is wrong."""
+    import tomllib
+    from pathlib import Path
+
+    p = Path(path)
+    if not p.exists():
+        raise InputError(p, "", "no such file")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(p, "", f"not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise InputError(p, "", "not a UTF-8 text file") from None

@@ -15,14 +15,13 @@ wall (x = width), ``middle`` — wall on both sides of it.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 import models
-from twin.errors import InputError
+from twin.errors import InputError, read_toml
 
 DISPOSITIONS = ("left", "middle", "right")
 
@@ -172,15 +171,7 @@ def load(name_or_path: str | Path) -> Scenario:
 def load_file(path: Path) -> Scenario:
     """Load and validate a scenario TOML file."""
     path = Path(path)
-    if not path.exists():
-        raise InputError(path, "", "no such file")
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(path, "", f"not valid TOML ({exc})") from None
-    except UnicodeDecodeError:
-        raise InputError(path, "", "not a UTF-8 text file") from None
-    return from_dict(doc, path)
+    return from_dict(read_toml(path), path)
 
 
 _TOP_KEYS = {"name", "seed", "time_limit", "room", "door", "start", "person", "sensor", "chair"}
