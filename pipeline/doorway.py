@@ -102,11 +102,14 @@ class Doorway:
 
 def _point_cov(rho_cov: np.ndarray, alpha: float, p: np.ndarray, along_var: float):
     """Covariance of a point on a line: across from (ρ, α), along from ``along_var``."""
-    n = np.array([math.cos(alpha), math.sin(alpha)])
-    t = np.array([-n[1], n[0]])
-    s = float(t @ p)
-    var_n = rho_cov[0, 0] - 2 * s * rho_cov[0, 1] + s * s * rho_cov[1, 1]
-    return var_n * np.outer(n, n) + along_var * np.outer(t, t)
+    c, s = math.cos(alpha), math.sin(alpha)  # normal n = (c, s), tangent t = (−s, c)
+    st = c * float(p[1]) - s * float(p[0])
+    (c00, c01), (_, c11) = np.asarray(rho_cov, float).tolist()
+    var_n = c00 - 2 * st * c01 + st * st * c11
+    # var_n n nᵀ + along_var t tᵀ
+    xy = (var_n - along_var) * c * s
+    return np.array(((var_n * c * c + along_var * s * s, xy),
+                     (xy, var_n * s * s + along_var * c * c)))
 
 
 def _ray_line(o: np.ndarray, ang: float, rho: float, alpha: float) -> float:
@@ -128,51 +131,64 @@ class _Jamb:
 
 
 def _jambs(scan: Scan, f: Features, p: DoorParams) -> list[_Jamb]:
-    """Wall ends at depth discontinuities (see module docstring)."""
-    r = np.asarray(scan.ranges, float)
-    ang = np.asarray(scan.angles, float)
-    n = r.size
-    o = f.origin
+    """Wall ends at depth discontinuities (see module docstring).
+
+    A walk over a few beams per segment end: plain Python floats (numpy's per-element
+    indexing would cost more than the arithmetic).
+    """
+    r = np.asarray(scan.ranges, float).tolist()
+    ang = np.asarray(scan.angles, float).tolist()
+    n = len(r)
+    ox, oy = float(f.origin[0]), float(f.origin[1])
     out = []
-    xy = np.where(np.isfinite(f.xy), f.xy, 0.0)
-    lengths = f.lengths()
+    xy = np.where(np.isfinite(f.xy), f.xy, 0.0).tolist()
+    lengths = f.lengths().tolist()
+    beams = np.asarray(f.beams).tolist()
+    ends = np.asarray(f.endpoints, float).tolist()
+    rhos, alphas = f.rho.tolist(), f.alpha.tolist()
+    isfinite = math.isfinite
     for i in range(f.n_lines):
         if lengths[i] < p.min_wall:
             continue
-        rho, al = float(f.rho[i]), float(f.alpha[i])
+        rho, al = rhos[i], alphas[i]
         c_, s_ = math.cos(al), math.sin(al)
-        for side, k, end in ((-1, int(f.beams[i, 0]), f.endpoints[i, 0]),
-                             (+1, int(f.beams[i, 1]), f.endpoints[i, 1])):
+        for side, k0, end in ((-1, beams[i][0], ends[i][0]), (+1, beams[i][1], ends[i][1])):
             # walk past beams that still lie on the wall line (points the segment dropped)
+            k = k0
             nb = k + side
             steps = 0
             on_line = False
             front = 0.0  # distance of the next return in front of the wall line
             while 0 <= nb < n:
-                if not np.isfinite(r[nb]):
+                if not isfinite(r[nb]):
                     on_line = False
                     break
                 # perpendicular offsets: at grazing incidence ranges along the ray say little
-                front = rho - (xy[nb, 0] * c_ + xy[nb, 1] * s_)
+                front = rho - (xy[nb][0] * c_ + xy[nb][1] * s_)
                 on_line = -p.on_tol <= front <= p.front_tol
                 if not on_line or steps == 3:
                     break
                 k, nb, steps = nb, nb + side, steps + 1
             if nb < 0 or nb >= n or on_line:
                 continue  # the scan's edge, or the wall runs on (e.g. seen at a grazing angle)
-            if np.isfinite(r[nb]) and front > p.front_tol:
+            if isfinite(r[nb]) and front > p.front_tol:
                 continue  # the next beam hits something in front of the wall line
-            if k != int(f.beams[i, 0 if side < 0 else 1]):
-                pk = o + r[k] * np.array([math.cos(ang[k]), math.sin(ang[k])])
-                end = pk - (pk[0] * c_ + pk[1] * s_ - rho) * np.array([c_, s_])
-            t_line = _ray_line(o, ang[nb], rho, al)
-            if math.isfinite(t_line):
-                q = o + t_line * np.array([math.cos(ang[nb]), math.sin(ang[nb])])
-                gap = float(np.linalg.norm(q - end))
+            ex, ey = end
+            if k != k0:
+                pkx = ox + r[k] * math.cos(ang[k])
+                pky = oy + r[k] * math.sin(ang[k])
+                e = pkx * c_ + pky * s_ - rho
+                ex, ey = pkx - e * c_, pky - e * s_
+            t_line = _ray_line((ox, oy), ang[nb], rho, al)
+            if isfinite(t_line):
+                qx = ox + t_line * math.cos(ang[nb])
+                qy = oy + t_line * math.sin(ang[nb])
+                gap = math.hypot(qx - ex, qy - ey)
                 if gap < 0.5:
-                    out.append(_Jamb(i, side, k, 0.5 * (end + q), gap * gap / 12.0))
+                    out.append(_Jamb(i, side, k, np.array((0.5 * (ex + qx), 0.5 * (ey + qy))),
+                                     gap * gap / 12.0))
                     continue
-            out.append(_Jamb(i, side, k, np.asarray(end, float), 0.05**2))
+            out.append(_Jamb(i, side, k, np.array((ex, ey)), 0.05**2))
     return out
 
 
@@ -180,25 +196,25 @@ def _clear(scan: Scan, f: Features, a: np.ndarray, b: np.ndarray, p: DoorParams)
     """True when the beams between the jambs pass through the segment ``ab``."""
     o = f.origin
     ang = np.asarray(scan.angles, float)
-    r = np.asarray(scan.ranges, float)
     aa = math.atan2(a[1] - o[1], a[0] - o[0])
     ab = math.atan2(b[1] - o[1], b[0] - o[0])
     lo, hi = min(aa, ab), max(aa, ab)
-    sel = np.flatnonzero((ang > lo) & (ang < hi))
-    if sel.size == 0:
+    # beam angles increase (right to left): the beams strictly between the jambs
+    i0, i1 = np.searchsorted(ang, lo, side="right"), np.searchsorted(ang, hi, side="left")
+    if i1 <= i0:
         return False
     d = b - a
     # range along each ray to the door line
-    dirs = np.column_stack((np.cos(ang[sel]), np.sin(ang[sel])))
+    ang_s = ang[i0:i1]
     w = a - o
-    den = dirs[:, 0] * d[1] - dirs[:, 1] * d[0]
+    den = np.cos(ang_s) * d[1] - np.sin(ang_s) * d[0]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = (w[0] * d[1] - w[1] * d[0]) / den
-    rs = r[sel]
-    fin = np.isfinite(rs)
-    if np.any(fin & (rs < t - p.front_tol)):
-        return False
-    through = (np.isinf(rs) | (fin & (rs > t + p.depth_min))).sum()
+    rs = np.asarray(scan.ranges, float)[i0:i1]
+    with np.errstate(invalid="ignore"):
+        if np.any(rs < t - p.front_tol):  # nan and inf compare False: finite returns only
+            return False
+        through = np.count_nonzero(np.isinf(rs) | (np.isfinite(rs) & (rs > t + p.depth_min)))
     return int(through) >= p.min_through
 
 
@@ -238,39 +254,50 @@ def detect_all(scan: Scan, f: Features, params: DoorParams | None = None) -> lis
         for jb in jambs:
             if jb.side != -1 or jb.beam <= ja.beam or jb.line == ja.line:
                 continue
+            gap = math.hypot(*(jb.point - ja.point).tolist())
+            if not (p.min_width <= gap <= p.max_width):
+                continue
             cov_b = _point_cov(f.line_cov[jb.line], float(f.alpha[jb.line]), jb.point,
                                jb.along_var)
             add(ja, jb.point, cov_b, "middle")
-    # (b) a wall end and a point within a wall that reaches into the room
+    # (b) a wall end and a point within a wall that reaches into the room; the cheap
+    # tests first, in plain floats
     pts = f.xy[f.valid]
-    lengths = f.lengths()
+    lengths = f.lengths().tolist()
+    beams = np.asarray(f.beams).tolist()
+    rhos, alphas = f.rho.tolist(), f.alpha.tolist()
+    normals = [(math.cos(a), math.sin(a)) for a in alphas]
+    sin30 = math.sin(math.radians(30.0))
     for ja in jambs:
         i = ja.line
         if lengths[i] < p.min_wall_abutting:
             continue
         e = f.endpoints[i]
         u = (e[1] - e[0]) if ja.side == +1 else (e[0] - e[1])
-        u = u / np.linalg.norm(u)
+        ux, uy = (float(v) for v in u / np.linalg.norm(u))
+        jx, jy = float(ja.point[0]), float(ja.point[1])
         for j in range(f.n_lines):
             if j == i:
                 continue
-            if ja.side == +1 and f.beams[j, 0] <= ja.beam:
+            if ja.side == +1 and beams[j][0] <= ja.beam:
                 continue
-            if ja.side == -1 and f.beams[j, 1] >= ja.beam:
+            if ja.side == -1 and beams[j][1] >= ja.beam:
                 continue
-            nj = np.array([math.cos(f.alpha[j]), math.sin(f.alpha[j])])
-            den = float(nj @ u)
-            if abs(den) < math.sin(math.radians(30.0)):
+            njx, njy = normals[j]
+            den = njx * ux + njy * uy
+            if abs(den) < sin30:
                 continue
-            dist = (float(f.rho[j]) - float(nj @ ja.point)) / den
+            dist = (rhos[j] - (njx * jx + njy * jy)) / den
             if not (p.min_width <= dist <= p.max_width):
                 continue
-            b = ja.point + dist * u
+            u_ = np.array((ux, uy))
+            nj = np.array((njx, njy))
+            b = ja.point + dist * u_
             # the wall j must reach into the room and run on through b: its segment
             # covers b, or returns on its line continue past the door line (a side wall
             # seen at a grazing angle breaks up into sparse points)
             tj = np.array([-nj[1], nj[0]])
-            door_n = np.array([u[1], -u[0]])
+            door_n = np.array([u_[1], -u_[0]])
             if door_n @ (b - o) < 0:
                 door_n = -door_n
             depth = (f.endpoints[j] - b) @ door_n  # negative: on the chair's side
@@ -279,16 +306,16 @@ def detect_all(scan: Scan, f: Features, params: DoorParams | None = None) -> lis
             s = (f.endpoints[j] - b) @ tj
             if not (s.min() <= p.extent_tol and s.max() >= -p.extent_tol):
                 q = pts - b
-                on = np.abs(pts @ nj - float(f.rho[j])) <= p.on_tol
+                on = np.abs(pts @ nj - rhos[j]) <= p.on_tol
                 past = (q @ door_n > 0.0) & (np.hypot(q[:, 0], q[:, 1]) <= p.continue_dist)
                 if not np.any(on & past):
                     continue
             # covariance of b: across wall j from its line, along wall j from wall i
-            var_i = _point_cov(f.line_cov[i], float(f.alpha[i]), b, 0.0)
-            ni = np.array([math.cos(f.alpha[i]), math.sin(f.alpha[i])])
+            var_i = _point_cov(f.line_cov[i], alphas[i], b, 0.0)
+            ni = np.array(normals[i])
             s_ = abs(float(ni @ tj))
             along = float(ni @ var_i @ ni) / max(s_, 0.3) ** 2
-            cov_b = _point_cov(f.line_cov[j], float(f.alpha[j]), b, along)
+            cov_b = _point_cov(f.line_cov[j], alphas[j], b, along)
             bb = math.atan2(b[1] - o[1], b[0] - o[0])
             ba = math.atan2(ja.point[1] - o[1], ja.point[0] - o[0])
             add(ja, b, cov_b, "left" if bb > ba else "right")

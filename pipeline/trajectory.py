@@ -46,10 +46,12 @@ not sourced standards values.
 
 from __future__ import annotations
 
+import bisect
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import BSpline, CubicSpline, make_interp_spline
+from scipy.interpolate import BSpline, CubicSpline, PPoly, make_interp_spline
 
 
 @dataclass
@@ -105,21 +107,32 @@ class Trajectory:
     duration: float
     knots: np.ndarray = field(repr=False)  # (k, 2) the points joined
 
+    def __post_init__(self) -> None:
+        self._sig = _Pieces(PPoly.from_spline(self.sigma_of_t))
+        self._s = _Pieces(self.s_of_sigma)
+        self._p = _Pieces(self.spline)
+
     def state(self, t: float) -> DesiredState:
-        """Desired state at absolute time ``t`` (held at the end, before t0 at the start)."""
-        tau = float(np.clip(t - self.t0, 0.0, self.duration))
-        sig = float(np.clip(self.sigma_of_t(tau), 0.0, self.length))
-        dsig = float(self.sigma_of_t(tau, 1)) if tau < self.duration else 0.0
-        ddsig = float(self.sigma_of_t(tau, 2)) if tau < self.duration else 0.0
+        """Desired state at absolute time ``t`` (held at the end, before t0 at the start).
+
+        The three splines are evaluated as piecewise polynomials in plain floats
+        (:class:`_Pieces`): the closed loop asks for a state every period and the
+        planner's checks many more; scipy's per-call overhead was most of the cost.
+        """
+        tau = min(max(t - self.t0, 0.0), self.duration)
+        sig, dsig, ddsig = self._sig.eval(tau)
+        sig = min(max(sig, 0.0), self.length)
         if t - self.t0 < 0.0:
-            dsig = float(self.sigma_of_t(0.0, 1))
-            ddsig = float(self.sigma_of_t(0.0, 2))
-        s = float(self.s_of_sigma(sig))
-        p, d1, d2 = self.spline(s), self.spline(s, 1), self.spline(s, 2)
-        n1 = float(np.hypot(*d1))
+            dsig, ddsig = self._sig.eval(0.0)[1:]
+        elif tau >= self.duration:
+            dsig = ddsig = 0.0
+        s = self._s.eval(sig)[0]
+        (px, d1x, d2x), (py, d1y, d2y) = self._p.eval2(s)
+        n1 = math.hypot(d1x, d1y)
         ds = dsig / n1
-        dds = (ddsig - float(d1 @ d2) / n1 * ds * ds) / n1
-        return DesiredState(float(t), np.asarray(p), d1 * ds, d2 * ds * ds + d1 * dds)
+        dds = (ddsig - (d1x * d2x + d1y * d2y) / n1 * ds * ds) / n1
+        return DesiredState(float(t), np.array((px, py)), np.array((d1x * ds, d1y * ds)),
+                            np.array((d2x * ds * ds + d1x * dds, d2y * ds * ds + d1y * dds)))
 
     def done(self, t: float) -> bool:
         return t - self.t0 >= self.duration
@@ -131,6 +144,45 @@ class Trajectory:
         return ts, np.array([s.h for s in st]), np.array([s.dh for s in st]), np.array(
             [s.ddh for s in st]
         )
+
+
+class _Pieces:
+    """A scipy ``PPoly`` (``CubicSpline`` is one) as plain Python floats: value, first and
+    second derivative at one point by Horner's rule, the interval found by bisection, the
+    end intervals extended (as ``PPoly`` extrapolates)."""
+
+    def __init__(self, pp: PPoly) -> None:
+        self.x = pp.x.tolist()
+        c = np.asarray(pp.c, float)
+        self.c = [c[:, i].tolist() for i in range(c.shape[1])]  # per interval, high → low
+        self.last = c.shape[1] - 1
+
+    def _interval(self, v: float) -> tuple[list, float]:
+        i = min(max(bisect.bisect_right(self.x, v) - 1, 0), self.last)
+        return self.c[i], v - self.x[i]
+
+    def eval(self, v: float) -> tuple[float, float, float]:
+        """(p, p', p'') of a scalar piecewise polynomial at ``v``."""
+        coef, z = self._interval(v)
+        p = dp = ddp = 0.0
+        for a in coef:
+            ddp = ddp * z + dp
+            dp = dp * z + p
+            p = p * z + a
+        return p, dp, 2.0 * ddp
+
+    def eval2(self, v: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """(p, p', p'') of each of the two components of a planar curve at ``v``."""
+        coef, z = self._interval(v)
+        p = dp = ddp = q = dq = ddq = 0.0
+        for a, b in coef:
+            ddp = ddp * z + dp
+            dp = dp * z + p
+            p = p * z + a
+            ddq = ddq * z + dq
+            dq = dq * z + q
+            q = q * z + b
+        return (p, dp, 2.0 * ddp), (q, dq, 2.0 * ddq)
 
 
 def _profile_sq(sigma: np.ndarray, cap_sq: np.ndarray, a: float) -> np.ndarray:
