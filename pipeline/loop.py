@@ -309,22 +309,24 @@ class DoorCrossing:
         """
         cfg = self.config
         pts = scan.points() + np.asarray(scan.mount)  # chair frame at the current pose
+        if len(pts) == 0:
+            return False
         rear, front = -self.chair.footprint[0], self.chair.footprint[1]
         half = self.chair.width / 2 + cfg.footprint_margin
-        for tau in np.arange(0.0, cfg.lookahead + 1e-9, 0.25):
-            dpsi = w * tau
-            if abs(w) > 1e-6:
-                dx = u / w * math.sin(dpsi)
-                dy = u / w * (1 - math.cos(dpsi))
-            else:
-                dx, dy = u * tau, 0.0
-            cp, sp = math.cos(dpsi), math.sin(dpsi)
-            rel = (pts - (dx, dy)) @ np.array([[cp, -sp], [sp, cp]])
-            inside = (rel[:, 0] > -rear - cfg.footprint_margin) & \
-                (rel[:, 0] < front + cfg.footprint_margin) & (np.abs(rel[:, 1]) < half)
-            if inside.any():
-                return True
-        return False
+        tau = np.arange(0.0, cfg.lookahead + 1e-9, 0.25)
+        dpsi = w * tau
+        if abs(w) > 1e-6:
+            dx, dy = u / w * np.sin(dpsi), u / w * (1 - np.cos(dpsi))
+        else:
+            dx, dy = u * tau, np.zeros_like(tau)
+        cp, sp = np.cos(dpsi)[:, None], np.sin(dpsi)[:, None]
+        qx = pts[:, 0] - dx[:, None]  # (poses, points): the points relative to each pose
+        qy = pts[:, 1] - dy[:, None]
+        along = qx * cp + qy * sp
+        across = -qx * sp + qy * cp
+        inside = (along > -rear - cfg.footprint_margin) & \
+            (along < front + cfg.footprint_margin) & (np.abs(across) < half)
+        return bool(inside.any())
 
     def _search(self) -> tuple[float, float]:
         self.phase = "search"

@@ -210,7 +210,10 @@ class FrontierPlanner:
         if np.any(_clearance(corridor, pts) < hw):
             path.blocked, path.reason = True, "doorway not traversable (clearance)"
             return path
-        # straight approach, as long as it is clear and ahead of r_min
+        # straight approach, as long as it is clear, ahead of r_min and ahead of h along
+        # the normal (an approach that starts behind h would fold the path back on
+        # itself: a cusp the time law can only take by reversing)
+        h_local = to_local(np.array([x, y]) if start is None else start.h)
         approach = np.zeros((0, 2))
         for length in np.arange(p.approach, -1e-9, -p.delta_d):
             k = int(round(length / p.delta_d))
@@ -218,7 +221,9 @@ class FrontierPlanner:
             if k == 0:
                 approach = cand
                 break
-            if np.hypot(*cand[0]) >= p.r_min + p.delta_d and np.all(_clearance(cand, pts) >= hw):
+            if (np.hypot(*cand[0]) >= p.r_min + p.delta_d
+                    and (cand[0] - h_local) @ n >= p.delta_d
+                    and np.all(_clearance(cand, pts) >= hw)):
                 approach = cand
                 break
         first = approach[0] if len(approach) else D

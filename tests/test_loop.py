@@ -117,9 +117,6 @@ def test_200_random_rooms_cross_without_collision(random_rooms):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known: 1 crossed run of 200 (seed 37, a person in "
-                   "the doorway) peaks at 6.1 m/s³ when the SLAM pose jumps as the person "
-                   "walks off; see the issue 5 note")
 def test_200_random_rooms_within_comfort_limits(random_rooms):
     from pipeline.comfort import ComfortLimits
 
