@@ -32,18 +32,33 @@ encoders' (u, ω). Process noise Φ enters through the velocities,
   range and bearing, the extracted Cartesian covariance converted by its Jacobian.
 
 Data association is nearest neighbour on the Mahalanobis distance ``d² = νᵀ S⁻¹ ν``,
-gated by the χ² quantile (scipy.stats.chi2, 2 dof). A measurement that gates with no
-feature and is far from all (``d²`` above the ``new_gate`` quantile) becomes a new
-feature, initialised with its Jacobians ``G_v``, ``G_z``: ``P_nn = G_v P_vv G_vᵀ + G_z R
-G_zᵀ``, ``P_n· = G_v P_v·`` (full cross-covariances). The covariance update is the Joseph
-form written for a sparse H (only pose and one feature columns): with ``M = P Hᵀ`` and
-gain K, ``P ← P − K Mᵀ − M Kᵀ + K S Kᵀ`` — O(n²) per measurement instead of O(n³), and it
-keeps P symmetric positive semi-definite for any K.
+gated by the χ² quantile (scipy.stats.chi2, 2 dof), for the whole scan against the map as
+it is before the scan's updates (per kind: lines with lines, corners with corners). A
+measurement that gates with no feature and is far from all (``d²`` above the ``new_gate``
+quantile) becomes a new feature, initialised with its Jacobians ``G_v``, ``G_z``:
+``P_nn = G_v P_vv G_vᵀ + G_z R G_zᵀ``, ``P_n· = G_v P_v·`` (full cross-covariances). Each
+matched measurement is then relinearised at the current estimate and gated again. The
+covariance update is the Joseph form written for a sparse H (only pose and one feature
+columns): with ``M = P Hᵀ`` and gain K, ``P ← P − K Mᵀ − M Kᵀ + K S Kᵀ`` — O(n²) per
+measurement instead of O(n³), and it keeps P symmetric positive semi-definite for any K.
 
 **Secondary map** (§II-D, ref. [18]): for each line, the intervals of the tangent
 coordinate ``s`` (along ``(−sin α, cos α)``) covered by its observed segments, merged when
 they overlap; endpoints are recomputed from the corrected (r, α), so the finite walls move
 with the line corrections.
+
+**Kernels.** A scan is ~20 measurements on a state of a few dozen to a few hundred
+entries: in numpy each measurement was a dozen small-array calls (≈25 µs of call
+overhead for a few hundred flops). The numeric hot path is therefore in numba kernels
+(:func:`pipeline.jit.kernel`: cached, no ``fastmath``, deterministic) in this module:
+:func:`_predict` (eq. 2 and ``F P Fᵀ + G Q Gᵀ``) and :func:`_scan`, one call per scan:
+the measurements (:func:`_measurements`), the doorway update, the association
+(:func:`_associate`), the sequential updates (:func:`_kalman`, with the models
+:func:`_h_line` / :func:`_h_point`), feature initialisation (:func:`_add`) and the
+symmetrisation (only the upper triangle of P is updated during a scan, then mirrored:
+half the O(n²) work per measurement). They work in place on the state buffers;
+:class:`Slam` keeps the bookkeeping (feature kinds, buffer growth) and the secondary
+map, whose intervals :func:`_scan` computes and Python merges.
 """
 
 from __future__ import annotations
@@ -56,6 +71,7 @@ from scipy.stats import chi2
 
 from pipeline.doorway import Doorway
 from pipeline.features import Features
+from pipeline.jit import kernel
 
 LINE, CORNER = 0, 1
 
@@ -114,8 +130,407 @@ class SlamParams:
         return tuple(d[i] if given[i] is None else float(given[i]) for i in range(5))
 
 
+# ====================================================================== kernels
+# Index of the constants vector ``c`` of :func:`_scan` (built once by :class:`Slam`).
+_C_MINLEN, _C_FR2, _C_FA2, _C_CF2, _C_DF2, _C_GATE, _C_NEW = range(7)
+
+
+@kernel
 def _wrap(a: float) -> float:
+    """Angle wrapped to (−π, π]."""
     return math.pi - (math.pi - a) % (2.0 * math.pi)
+
+
+@kernel
+def _predict(x: np.ndarray, P: np.ndarray, n: int, u: float, w: float, dt: float,
+             noise: np.ndarray, floor2: np.ndarray) -> None:
+    """Eq. 2 on the pose and ``P ← F P Fᵀ + G Q Gᵀ + Q_floor`` on the first n entries.
+
+    F is the identity but for ``F[0, 2]``, ``F[1, 2]``, so ``F P Fᵀ`` is two row and two
+    column axpys (O(n)); the map is static.
+    """
+    px, py, psi = x[0], x[1], x[2]
+    pm = psi + 0.5 * w * dt
+    c, s = math.cos(pm), math.sin(pm)
+    x[0] = px + u * dt * c
+    x[1] = py + u * dt * s
+    x[2] = _wrap(psi + w * dt)
+    f02, f12 = -u * dt * s, u * dt * c
+    for j in range(n):  # F P
+        P[0, j] += f02 * P[2, j]
+        P[1, j] += f12 * P[2, j]
+    for i in range(n):  # (F P) Fᵀ
+        P[i, 0] += f02 * P[i, 2]
+        P[i, 1] += f12 * P[i, 2]
+    Gt = _mat((dt * c, dt * s, 0.0), (-0.5 * u * dt * dt * s, 0.5 * u * dt * dt * c, dt))
+    su = noise[0] + noise[1] * abs(u)
+    sw = noise[2] + noise[3] * abs(w) + noise[4] * abs(u)
+    qu, qw = su * su, sw * sw
+    for a in range(3):
+        for b in range(3):
+            P[a, b] += Gt[0, a] * qu * Gt[0, b] + Gt[1, a] * qw * Gt[1, b]
+        P[a, a] += floor2[a] * (dt / 0.1)
+    for a in range(3):
+        for b in range(a + 1, 3):
+            v = 0.5 * (P[a, b] + P[b, a])
+            P[a, b] = v
+            P[b, a] = v
+
+
+@kernel
+def _mat(r0: tuple, r1: tuple) -> np.ndarray:
+    """A 2×m matrix from its rows (``np.array`` of nested lists compiles slowly)."""
+    m = len(r0)
+    G = np.empty((2, m))
+    for j in range(m):
+        G[0, j] = r0[j]
+        G[1, j] = r1[j]
+    return G
+
+
+@kernel
+def _up(P: np.ndarray, i: int, j: int) -> float:
+    """``P[i, j]`` read from the upper triangle (the one :func:`_scan` keeps current)."""
+    return P[i, j] if i <= j else P[j, i]
+
+
+@kernel
+def _h_line(x: np.ndarray, k: int, Hv: np.ndarray, Hf: np.ndarray) -> tuple[float, float]:
+    """Predicted (ρ, α) of line slot k (eq. 5); fills the H blocks Hv (2×3), Hf (2×2)."""
+    r, a = x[k], x[k + 1]
+    ca, sa = math.cos(a), math.sin(a)
+    rho = r - x[0] * ca - x[1] * sa
+    al = a - x[2]
+    sg = 1.0
+    if rho < 0:
+        rho, al, sg = -rho, al + math.pi, -1.0
+    Hv[0, 0], Hv[0, 1], Hv[0, 2] = -ca * sg, -sa * sg, 0.0
+    Hv[1, 0], Hv[1, 1], Hv[1, 2] = 0.0, 0.0, -1.0
+    Hf[0, 0], Hf[0, 1] = sg, sg * (x[0] * sa - x[1] * ca)
+    Hf[1, 0], Hf[1, 1] = 0.0, 1.0
+    return rho, _wrap(al)
+
+
+@kernel
+def _h_point(x: np.ndarray, k: int, Hv: np.ndarray, Hf: np.ndarray) -> tuple[float, float]:
+    """Predicted (R, β) of the point in slot k (corner or door, eq. 4); fills Hv, Hf."""
+    dx = x[k] - x[0]
+    dy = x[k + 1] - x[1]
+    q = dx * dx + dy * dy
+    R = math.sqrt(q)
+    Hf[0, 0], Hf[0, 1] = dx / R, dy / R
+    Hf[1, 0], Hf[1, 1] = -dy / q, dx / q
+    Hv[0, 0], Hv[0, 1], Hv[0, 2] = -dx / R, -dy / R, 0.0
+    Hv[1, 0], Hv[1, 1], Hv[1, 2] = dy / q, -dx / q, -1.0
+    return R, _wrap(math.atan2(dy, dx) - x[2])
+
+
+@kernel
+def _h(kind: int, x: np.ndarray, k: int, Hv: np.ndarray, Hf: np.ndarray) -> tuple[float, float]:
+    """The measurement model of a feature kind (line: eq. 5, corner: eq. 4)."""
+    if kind == LINE:
+        return _h_line(x, k, Hv, Hf)
+    return _h_point(x, k, Hv, Hf)
+
+
+@kernel
+def _polar(cx: float, cy: float, C: np.ndarray, z: np.ndarray, R: np.ndarray) -> None:
+    """Cartesian point (chair frame) and covariance C → (R, β) in z and its covariance R."""
+    q = cx * cx + cy * cy
+    r = math.sqrt(q)
+    J = _mat((cx / r, cy / r), (-cy / q, cx / q))
+    z[0], z[1] = r, math.atan2(cy, cx)
+    for a in range(2):
+        ja0 = J[a, 0] * C[0, 0] + J[a, 1] * C[1, 0]
+        ja1 = J[a, 0] * C[0, 1] + J[a, 1] * C[1, 1]
+        for b in range(2):
+            R[a, b] = ja0 * J[b, 0] + ja1 * J[b, 1]
+
+
+@kernel
+def _hph(P: np.ndarray, k: int, Hv: np.ndarray, Hf: np.ndarray, S: np.ndarray) -> None:
+    """``S = H P Hᵀ`` for the sparse H = [Hv | 0 | Hf at slot k] (2×2, into S), from the
+    upper triangle of P."""
+    for a in range(2):
+        for b in range(2):
+            vv = 0.0
+            vf = 0.0
+            ff = 0.0
+            for i in range(3):
+                for j in range(3):
+                    vv += Hv[a, i] * _up(P, i, j) * Hv[b, j]
+                for j in range(2):
+                    vf += Hv[a, i] * P[i, k + j] * Hf[b, j]
+            for i in range(2):
+                for j in range(2):
+                    ff += Hf[a, i] * _up(P, k + i, k + j) * Hf[b, j]
+            S[a, b] = vv + ff + vf
+    for a in range(2):  # + the cross term's transpose (Hf Pfv Hvᵀ)
+        for b in range(2):
+            fv = 0.0
+            for i in range(2):
+                for j in range(3):
+                    fv += Hf[a, i] * P[j, k + i] * Hv[b, j]
+            S[a, b] += fv
+
+
+@kernel
+def _associate(x: np.ndarray, P: np.ndarray, kinds: np.ndarray, nf: int, kind: int,
+               mk: np.ndarray, Z: np.ndarray, Rm: np.ndarray, best: np.ndarray,
+               d2: np.ndarray) -> None:
+    """Nearest neighbour (Mahalanobis d², first minimum) of each measurement of a kind
+    among the map features of that kind, all predicted at the same state: the feature's
+    slot into ``best``, its d² into ``d2`` (left at −1, ∞ when the map has none)."""
+    nk = 0
+    for i in range(nf):
+        nk += kinds[i] == kind
+    if nk == 0:
+        return
+    slots = np.empty(nk, np.int64)
+    h = np.empty((nk, 2))
+    S = np.empty((nk, 2, 2))
+    Hv = np.empty((2, 3))
+    Hf = np.empty((2, 2))
+    j = 0
+    for i in range(nf):
+        if kinds[i] == kind:
+            k = 5 + 2 * i
+            slots[j] = k
+            h[j, 0], h[j, 1] = _h(kind, x, k, Hv, Hf)
+            _hph(P, k, Hv, Hf, S[j])
+            j += 1
+    for m in range(mk.size):
+        if mk[m] != kind:
+            continue
+        for j in range(nk):
+            n0 = Z[m, 0] - h[j, 0]
+            n1 = _wrap(Z[m, 1] - h[j, 1])
+            s00 = S[j, 0, 0] + Rm[m, 0, 0]
+            s01 = S[j, 0, 1] + Rm[m, 0, 1]
+            s10 = S[j, 1, 0] + Rm[m, 1, 0]
+            s11 = S[j, 1, 1] + Rm[m, 1, 1]
+            det = s00 * s11 - s01 * s10
+            d = (s11 * n0 ** 2 - 2 * s01 * n0 * n1 + s00 * n1 ** 2) / det
+            if math.isnan(d):  # as numpy's argmin: the first nan wins
+                best[m], d2[m] = slots[j], d
+                break
+            if d < d2[m]:
+                best[m], d2[m] = slots[j], d
+
+
+@kernel
+def _kalman(x: np.ndarray, P: np.ndarray, n: int, k: int, z: np.ndarray, R: np.ndarray,
+            h0: float, h1: float, Hv: np.ndarray, Hf: np.ndarray, gate: float,
+            M: np.ndarray, A: np.ndarray) -> bool:
+    """One sequential EKF update with the measurement z (covariance R) of slot k, the
+    model's prediction (h0, h1) and H blocks; gated on its d². Joseph form for the sparse
+    H: ``P + K S Kᵀ − K Mᵀ − M Kᵀ = P + T + Tᵀ`` with ``M = P Hᵀ``, ``T = K (S Kᵀ/2 − Mᵀ)``,
+    so P stays symmetric positive semi-definite for any K. O(n²/2): P is read and
+    updated on its upper triangle only (:func:`_scan` mirrors it); M, A are (2, ≥n)
+    scratch."""
+    nu0 = z[0] - h0
+    nu1 = _wrap(z[1] - h1)
+    for i in range(n):  # M = P Hᵀ, pose and feature columns only (stored as Mᵀ)
+        p0, p1, p2 = _up(P, i, 0), _up(P, i, 1), _up(P, i, 2)
+        pk0, pk1 = _up(P, i, k), _up(P, i, k + 1)
+        M[0, i] = p0 * Hv[0, 0] + p1 * Hv[0, 1] + p2 * Hv[0, 2] + pk0 * Hf[0, 0] + pk1 * Hf[0, 1]
+        M[1, i] = p0 * Hv[1, 0] + p1 * Hv[1, 1] + p2 * Hv[1, 2] + pk0 * Hf[1, 0] + pk1 * Hf[1, 1]
+    S = np.empty((2, 2))
+    for a in range(2):
+        for b in range(2):
+            S[a, b] = (Hv[a, 0] * M[b, 0] + Hv[a, 1] * M[b, 1] + Hv[a, 2] * M[b, 2]
+                       + Hf[a, 0] * M[b, k] + Hf[a, 1] * M[b, k + 1] + R[a, b])
+    s01 = 0.5 * (S[0, 1] + S[1, 0])
+    S[0, 1] = S[1, 0] = s01
+    det = S[0, 0] * S[1, 1] - s01 * s01
+    i00, i01, i11 = S[1, 1] / det, -s01 / det, S[0, 0] / det
+    d2 = nu0 * (i00 * nu0 + i01 * nu1) + nu1 * (i01 * nu0 + i11 * nu1)
+    if d2 > gate:
+        return False
+    for i in range(n):  # K = M S⁻¹ (into M's place), x += K ν, A = S Kᵀ/2 − Mᵀ
+        m0, m1 = M[0, i], M[1, i]
+        k0 = m0 * i00 + m1 * i01
+        k1 = m0 * i01 + m1 * i11
+        x[i] += k0 * nu0 + k1 * nu1
+        A[0, i] = 0.5 * (S[0, 0] * k0 + S[0, 1] * k1) - m0
+        A[1, i] = 0.5 * (S[1, 0] * k0 + S[1, 1] * k1) - m1
+        M[0, i], M[1, i] = k0, k1
+    x[2] = _wrap(x[2])
+    for i in range(n):  # P += T + Tᵀ, T[i, j] = K[i] · A[j], on the upper triangle
+        ki0, ki1, ai0, ai1 = M[0, i], M[1, i], A[0, i], A[1, i]
+        # views from the diagonal on, indexed from 0: LLVM drops the negative-index
+        # wraparound and vectorises the loop (4× faster than j in range(i, n))
+        row, K0, K1, A0, A1 = P[i, i:n], M[0, i:n], M[1, i:n], A[0, i:n], A[1, i:n]
+        for j in range(n - i):
+            row[j] += (ki0 * A0[j] + ki1 * A1[j]) + (K0[j] * ai0 + K1[j] * ai1)
+    return True
+
+
+@kernel
+def _add(x: np.ndarray, P: np.ndarray, n: int, kind: int, z: np.ndarray,
+         R: np.ndarray) -> None:
+    """Append a feature at slot n initialised from its measurement z (covariance R) with
+    its Jacobians: ``P_nn = G_v P_vv G_vᵀ + G_z R G_zᵀ``, ``P_n· = G_v P_v·`` (on the upper
+    triangle of P)."""
+    px, py, psi = x[0], x[1], x[2]
+    a = psi + z[1]
+    ca, sa = math.cos(a), math.sin(a)
+    if kind == LINE:
+        r = z[0] + px * ca + py * sa
+        Gv = _mat((ca, sa, -px * sa + py * ca), (0.0, 0.0, 1.0))
+        Gz = _mat((1.0, -px * sa + py * ca), (0.0, 1.0))
+        if r < 0:
+            r, a = -r, a + math.pi
+            for j in range(3):
+                Gv[0, j] = -Gv[0, j]
+            for j in range(2):
+                Gz[0, j] = -Gz[0, j]
+        x[n], x[n + 1] = r, _wrap(a)
+    else:
+        rr = z[0]
+        x[n], x[n + 1] = px + rr * ca, py + rr * sa
+        Gv = _mat((1.0, 0.0, -rr * sa), (0.0, 1.0, rr * ca))
+        Gz = _mat((ca, -rr * sa), (sa, rr * ca))
+    for j in range(n):  # the upper triangle: column n + e
+        for e in range(2):
+            P[j, n + e] = (Gv[e, 0] * _up(P, 0, j) + Gv[e, 1] * _up(P, 1, j)
+                           + Gv[e, 2] * _up(P, 2, j))
+    for e in range(2):
+        for b in range(e, 2):
+            vv = 0.0
+            for i in range(3):
+                vv += (Gv[e, 0] * _up(P, 0, i) + Gv[e, 1] * _up(P, 1, i)
+                       + Gv[e, 2] * _up(P, 2, i)) * Gv[b, i]
+            zz = 0.0
+            for i in range(2):
+                zz += (Gz[e, 0] * R[0, i] + Gz[e, 1] * R[1, i]) * Gz[b, i]
+            P[n + e, n + b] = vv + zz
+
+
+@kernel
+def _tangent_interval(x: np.ndarray, k: int, seg: np.ndarray) -> tuple[float, float]:
+    """Tangent coordinates (sorted) of a measured segment (chair frame) on line slot k."""
+    c, s = math.cos(x[2]), math.sin(x[2])
+    tx, ty = -math.sin(x[k + 1]), math.cos(x[k + 1])
+    u0 = (x[0] + c * seg[0, 0] - s * seg[0, 1]) * tx + (x[1] + s * seg[0, 0] + c * seg[0, 1]) * ty
+    u1 = (x[0] + c * seg[1, 0] - s * seg[1, 1]) * tx + (x[1] + s * seg[1, 0] + c * seg[1, 1]) * ty
+    return (u0, u1) if u0 <= u1 else (u1, u0)
+
+
+@kernel
+def _mirror(P: np.ndarray, n: int) -> None:
+    """The lower triangle of the first n entries from the upper: P exactly symmetric."""
+    for i in range(n):
+        for j in range(i + 1, n):
+            P[j, i] = P[i, j]
+
+
+@kernel
+def _measurements(rho: np.ndarray, alpha: np.ndarray, line_cov: np.ndarray,
+                  ends: np.ndarray, corners: np.ndarray, corner_cov: np.ndarray,
+                  corner_lines: np.ndarray, c: np.ndarray):
+    """(kind, z, R, segment) of the features worth using, lines first: lines at least
+    ``min_line_length`` long (R with the line floor), corners of two such lines in polar
+    form (R with the corner floor, converted by its Jacobian)."""
+    nl, ncor = rho.size, corners.shape[0]
+    lengths = np.empty(nl)
+    for i in range(nl):
+        lengths[i] = math.hypot(ends[i, 1, 0] - ends[i, 0, 0], ends[i, 1, 1] - ends[i, 0, 1])
+    mk = np.empty(nl + ncor, np.int64)
+    Z = np.empty((nl + ncor, 2))
+    Rm = np.empty((nl + ncor, 2, 2))
+    seg = np.zeros((nl + ncor, 2, 2))
+    m = 0
+    for i in range(nl):
+        if lengths[i] >= c[_C_MINLEN]:
+            mk[m], Z[m, 0], Z[m, 1] = LINE, rho[i], alpha[i]
+            for a in range(2):  # element loops: array setitem compiles slowly
+                for b in range(2):
+                    Rm[m, a, b] = line_cov[i, a, b]
+                    seg[m, a, b] = ends[i, a, b]
+            Rm[m, 0, 0] += c[_C_FR2]
+            Rm[m, 1, 1] += c[_C_FA2]
+            m += 1
+    C = np.empty((2, 2))
+    for i in range(ncor):
+        if min(lengths[corner_lines[i, 0]], lengths[corner_lines[i, 1]]) < c[_C_MINLEN]:
+            continue
+        for a in range(2):
+            for b in range(2):
+                C[a, b] = corner_cov[i, a, b]
+        C[0, 0] += c[_C_CF2]
+        C[1, 1] += c[_C_CF2]
+        mk[m] = CORNER
+        _polar(corners[i, 0], corners[i, 1], C, Z[m], Rm[m])
+        m += 1
+    return mk[:m], Z[:m], Rm[:m], seg[:m]
+
+
+@kernel
+def _scan(x: np.ndarray, P: np.ndarray, n: int, kinds: np.ndarray, rho: np.ndarray,
+          alpha: np.ndarray, line_cov: np.ndarray, ends: np.ndarray, corners: np.ndarray,
+          corner_cov: np.ndarray, corner_lines: np.ndarray, door_z: np.ndarray,
+          door_cov: np.ndarray, has_door: bool, c: np.ndarray, init_only: bool):
+    """One scan's correction (§II-D), in place on x, P (capacity for every measurement to
+    become a feature) and kinds: the doorway update, the association of the whole scan,
+    then the measurements one at a time — matched ones relinearised and gated again,
+    far ones added. P must be symmetric on entry; during the scan only its upper triangle
+    is read and updated, and it is mirrored at the end (the symmetrisation: P exactly
+    symmetric). With ``init_only`` (SLAM's start) every measurement is a new feature.
+
+    Returns (n, kind, action, slot, interval) per used measurement: action 1 updated
+    slot, 2 added at slot, 0 neither; interval the tangent coordinates of a line's
+    segment after its update (for the secondary map).
+    """
+    g, gnew = c[_C_GATE], c[_C_NEW]
+    Hv = np.empty((2, 3))
+    Hf = np.empty((2, 2))
+    M = np.empty((2, x.size))
+    A = np.empty((2, x.size))
+    if has_door:
+        z = np.empty(2)
+        R = np.empty((2, 2))
+        C = np.empty((2, 2))
+        C[0, 0], C[0, 1] = door_cov[0, 0] + c[_C_DF2], door_cov[0, 1]
+        C[1, 0], C[1, 1] = door_cov[1, 0], door_cov[1, 1] + c[_C_DF2]
+        _polar(door_z[0], door_z[1], C, z, R)
+        h0, h1 = _h_point(x, 3, Hv, Hf)
+        _kalman(x, P, n, 3, z, R, h0, h1, Hv, Hf, g, M, A)
+    mk, Z, Rm, seg = _measurements(rho, alpha, line_cov, ends, corners, corner_cov,
+                                   corner_lines, c)
+    m = mk.size
+    nf = (n - 5) // 2
+    best = np.empty(m, np.int64)
+    d2 = np.empty(m)
+    for i in range(m):
+        best[i], d2[i] = -1, np.inf
+    if not init_only:
+        _associate(x, P, kinds, nf, LINE, mk, Z, Rm, best, d2)
+        _associate(x, P, kinds, nf, CORNER, mk, Z, Rm, best, d2)
+    act = np.zeros(m, np.int64)
+    slot = np.zeros(m, np.int64)
+    iv = np.zeros((m, 2))
+    for i in range(m):
+        kind = mk[i]
+        if d2[i] <= g:
+            k = best[i]
+            h0, h1 = _h(kind, x, k, Hv, Hf)
+            if _kalman(x, P, n, k, Z[i], Rm[i], h0, h1, Hv, Hf, g, M, A):
+                act[i], slot[i] = 1, k
+        elif d2[i] > gnew:
+            _add(x, P, n, kind, Z[i], Rm[i])
+            kinds[(n - 5) // 2] = kind
+            act[i], slot[i] = 2, n
+            n += 2
+        if act[i] and kind == LINE:
+            iv[i, 0], iv[i, 1] = _tangent_interval(x, slot[i], seg[i])
+    _mirror(P, n)
+    return n, mk, act, slot, iv
+
+
+# ====================================================================== the filter
+def _f64(a) -> np.ndarray:
+    return np.ascontiguousarray(a, np.float64)
 
 
 class Slam:
@@ -123,15 +538,21 @@ class Slam:
 
     def __init__(self, params: SlamParams | None = None) -> None:
         self.p = params or SlamParams()
-        self._noise = self.p.noise()
+        self._noise = np.array(self.p.noise(), float)
+        self._floor2 = np.square(np.array(self.p.pose_floor, float))
         self._g = float(chi2.ppf(self.p.gate, 2))
         self._gnew = float(chi2.ppf(self.p.new_gate, 2))
+        fr, fa = self.p.line_floor
+        self._c = np.array([self.p.min_line_length, fr * fr, fa * fa, self.p.corner_floor**2,
+                            self.p.door_floor**2, self._g, self._gnew])
         cap = 5 + 2 * self.p.capacity
         self._x = np.zeros(cap)
         self._P = np.zeros((cap, cap))
+        self._kinds = np.zeros(self.p.capacity, np.int64)
         self._n = 0
         self._types: list[int] = []
         self._intervals: list[list[list[float]]] = []  # per feature (lines only used)
+        self._no_door = (np.zeros(2), np.zeros((2, 2)))
         self.started = False
 
     # ------------------------------------------------------------------ properties
@@ -195,6 +616,7 @@ class Slam:
 
     # ------------------------------------------------------------------ buffers
     def _grow(self, extra: int) -> None:
+        """Room for ``extra`` more state entries (doubling the buffers when needed)."""
         need = self._n + extra
         cap = self._x.size
         if need <= cap:
@@ -202,9 +624,11 @@ class Slam:
         new = max(need, 2 * cap)
         x = np.zeros(new)
         P = np.zeros((new, new))
+        kinds = np.zeros((new - 5 + 1) // 2, np.int64)
         x[: self._n] = self.x
         P[: self._n, : self._n] = self.P
-        self._x, self._P = x, P
+        kinds[: self._kinds.size] = self._kinds
+        self._x, self._P, self._kinds = x, P, kinds
 
     # ------------------------------------------------------------------ start
     def start(self, features: Features, doorway: Doorway) -> None:
@@ -218,7 +642,7 @@ class Slam:
         self._x[3:5] = doorway.midpoint
         self._P[3:5, 3:5] = doorway.covariance + self.p.door_floor**2 * np.eye(2)
         self.started = True
-        self._update_features(features, init_only=True)
+        self._correct(features, None, init_only=True)
 
     # ------------------------------------------------------------------ predict
     def predict(self, u: float, w: float, dt: float) -> None:
@@ -226,185 +650,44 @@ class Slam:
         per ``SlamParams.odometry``); the map is static."""
         if not self.started:
             return
-        x, y, psi = self._x[:3]
-        pm = psi + 0.5 * w * dt
-        c, s = math.cos(pm), math.sin(pm)
-        self._x[0] = x + u * dt * c
-        self._x[1] = y + u * dt * s
-        self._x[2] = _wrap(psi + w * dt)
-        F = np.array([[1.0, 0.0, -u * dt * s], [0.0, 1.0, u * dt * c], [0.0, 0.0, 1.0]])
-        G = np.array([[dt * c, -0.5 * u * dt * dt * s], [dt * s, 0.5 * u * dt * dt * c],
-                      [0.0, dt]])
-        su0, ku, sw0, kw, kuw = self._noise
-        su = su0 + ku * abs(u)
-        sw = sw0 + kw * abs(w) + kuw * abs(u)
-        n = self._n
-        P = self._P
-        P[:3, :n] = F @ P[:3, :n]
-        P[:n, :3] = P[:n, :3] @ F.T
-        P[:3, :3] += (G * np.array([su * su, sw * sw])) @ G.T
-        P[:3, :3] += np.diag(np.square(self.p.pose_floor)) * (dt / 0.1)
-        P[:3, :3] = 0.5 * (P[:3, :3] + P[:3, :3].T)
-
-    # ------------------------------------------------------------------ models
-    def _h_line(self, k: int):
-        """Predicted (ρ, α) of line slot k, H blocks (pose 2×3, feature 2×2)."""
-        x, y, psi = self._x[:3]
-        r, a = self._x[k : k + 2]
-        ca, sa = math.cos(a), math.sin(a)
-        rho = r - x * ca - y * sa
-        Hv = np.array([[-ca, -sa, 0.0], [0.0, 0.0, -1.0]])
-        Hf = np.array([[1.0, x * sa - y * ca], [0.0, 1.0]])
-        al = a - psi
-        if rho < 0:
-            rho, al = -rho, al + math.pi
-            Hv[0] *= -1
-            Hf[0] *= -1
-        return np.array([rho, _wrap(al)]), Hv, Hf
-
-    def _h_point(self, k: int):
-        """Predicted (R, β) of the point in slot k (corner or door, eq. 4), H blocks."""
-        x, y, psi = self._x[:3]
-        dx = self._x[k] - x
-        dy = self._x[k + 1] - y
-        q = dx * dx + dy * dy
-        R = math.sqrt(q)
-        Hf = np.array([[dx / R, dy / R], [-dy / q, dx / q]])
-        Hv = np.array([[-dx / R, -dy / R, 0.0], [dy / q, -dx / q, -1.0]])
-        return np.array([R, _wrap(math.atan2(dy, dx) - psi)]), Hv, Hf
-
-    @staticmethod
-    def _polar(c: np.ndarray, C: np.ndarray):
-        """Cartesian point (chair frame) and covariance → (R, β) and its covariance."""
-        q = float(c @ c)
-        R = math.sqrt(q)
-        J = np.array([[c[0] / R, c[1] / R], [-c[1] / q, c[0] / q]])
-        return np.array([R, math.atan2(c[1], c[0])]), J @ C @ J.T
+        _predict(self._x, self._P, self._n, float(u), float(w), float(dt), self._noise,
+                 self._floor2)
 
     # ------------------------------------------------------------------ update
-    def _kalman(self, k: int, z: np.ndarray, R: np.ndarray, h, Hv, Hf, gate: float) -> bool:
-        """One sequential EKF update with the measurement of slot k; Joseph form."""
-        n = self._n
-        P = self._P
-        nu = z - h
-        nu[1] = _wrap(nu[1])
-        # M = P Hᵀ using only the pose and feature columns
-        M = P[:n, :3] @ Hv.T + P[:n, k : k + 2] @ Hf.T
-        S = Hv @ M[:3] + Hf @ M[k : k + 2] + R
-        s01 = 0.5 * (S[0, 1] + S[1, 0])
-        S[0, 1] = S[1, 0] = s01
-        det = S[0, 0] * S[1, 1] - s01 * s01  # closed-form 2×2 inverse: no LAPACK call
-        Si = np.array([[S[1, 1], -s01], [-s01, S[0, 0]]]) / det
-        d2 = float(nu @ Si @ nu)
-        if d2 > gate:
-            return False
-        K = M @ Si
-        self._x[:n] += K @ nu
-        self._x[2] = _wrap(self._x[2])
-        # Joseph form for sparse H: P + K S Kᵀ − K Mᵀ − M Kᵀ = P + T + Tᵀ, T = K (S Kᵀ/2 − Mᵀ)
-        T = K @ (0.5 * (S @ K.T) - M.T)
-        Pn = P[:n, :n]
-        Pn += T
-        Pn += T.T
-        return True
+    def update(self, features: Features, doorway: Doorway | None = None) -> None:
+        """Correct with one scan's features (and the doorway when it is seen), one
+        measurement at a time; unmatched features are added to the map."""
+        if not self.started:
+            return
+        self._correct(features, doorway, init_only=False)
 
-    def _predict_all(self, kind: int):
-        """Predicted measurements h (m, 2) and H P Hᵀ (m, 2, 2) of every map feature of a
-        kind, vectorised (used for the association of a whole scan at once)."""
-        ks = np.array([5 + 2 * i for i, t in enumerate(self._types) if t == kind], int)
-        m = ks.size
-        x, y, psi = self._x[:3]
-        P = self._P
-        Hv = np.zeros((m, 2, 3))
-        Hf = np.zeros((m, 2, 2))
-        f0, f1 = self._x[ks], self._x[ks + 1]
-        if kind == LINE:
-            ca, sa = np.cos(f1), np.sin(f1)
-            rho = f0 - x * ca - y * sa
-            al = f1 - psi
-            sg = np.where(rho < 0, -1.0, 1.0)
-            h = np.column_stack((sg * rho, al + np.where(sg < 0, np.pi, 0.0)))
-            Hv[:, 0, 0], Hv[:, 0, 1], Hv[:, 1, 2] = -ca * sg, -sa * sg, -1.0
-            Hf[:, 0, 0], Hf[:, 0, 1], Hf[:, 1, 1] = sg, sg * (x * sa - y * ca), 1.0
-        else:
-            dx, dy = f0 - x, f1 - y
-            q = dx * dx + dy * dy
-            R = np.sqrt(q)
-            h = np.column_stack((R, np.arctan2(dy, dx) - psi))
-            Hf[:, 0, 0], Hf[:, 0, 1], Hf[:, 1, 0], Hf[:, 1, 1] = dx / R, dy / R, -dy / q, dx / q
-            Hv[:, 0, 0], Hv[:, 0, 1] = -dx / R, -dy / R
-            Hv[:, 1, 0], Hv[:, 1, 1], Hv[:, 1, 2] = dy / q, -dx / q, -1.0
-        Pvf = np.stack((P[:3, ks], P[:3, ks + 1]), axis=-1).transpose(1, 0, 2)  # (m, 3, 2)
-        Pff = np.empty((m, 2, 2))
-        Pff[:, 0, 0], Pff[:, 0, 1] = P[ks, ks], P[ks, ks + 1]
-        Pff[:, 1, 0], Pff[:, 1, 1] = P[ks + 1, ks], P[ks + 1, ks + 1]
-        HvT = Hv.transpose(0, 2, 1)
-        HfT = Hf.transpose(0, 2, 1)
-        cross = Hv @ Pvf @ HfT
-        S = Hv @ P[:3, :3] @ HvT + cross + cross.transpose(0, 2, 1) + Hf @ Pff @ HfT
-        return h, S, ks.tolist()
+    def _correct(self, f: Features, doorway: Doorway | None, init_only: bool) -> None:
+        """Run :func:`_scan` on the buffers, then the bookkeeping of new features and the
+        secondary map."""
+        self._grow(2 * (f.rho.size + f.corners.shape[0]))
+        dz, dc = self._no_door if doorway is None else (_f64(doorway.midpoint),
+                                                        _f64(doorway.covariance))
+        n, mk, act, slot, iv = _scan(
+            self._x, self._P, self._n, self._kinds, _f64(f.rho), _f64(f.alpha),
+            _f64(f.line_cov), _f64(f.endpoints), _f64(f.corners), _f64(f.corner_cov),
+            np.ascontiguousarray(f.corner_lines, np.int64), dz, dc, doorway is not None,
+            self._c, init_only)
+        self._n = n
+        for kind, a, k, (s0, s1) in zip(mk.tolist(), act.tolist(), slot.tolist(),
+                                        iv.tolist(), strict=True):
+            if a == 2:
+                self._types.append(kind)
+                self._intervals.append([])
+            if a and kind == LINE:
+                self._extend(k, s0, s1)
 
-    def _associate(self, kind: int, Z: np.ndarray, Rs: np.ndarray):
-        """Nearest neighbour of each measurement (rows of Z) among the map features of a
-        kind: (index into slots or −1, its d², slots)."""
-        h, HPH, slots = self._predict_all(kind)
-        nu = Z[:, None, :] - h[None, :, :]
-        nu[..., 1] = np.pi - np.mod(np.pi - nu[..., 1], 2.0 * np.pi)
-        S = HPH[None] + Rs[:, None]
-        det = S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0]
-        d2 = (S[..., 1, 1] * nu[..., 0] ** 2 - 2 * S[..., 0, 1] * nu[..., 0] * nu[..., 1]
-              + S[..., 0, 0] * nu[..., 1] ** 2) / det
-        j = np.argmin(d2, axis=1)
-        return j, d2[np.arange(Z.shape[0]), j], slots
-
-    def _add(self, kind: int, z: np.ndarray, R: np.ndarray, seg: np.ndarray | None) -> None:
-        """Append a feature initialised from its measurement with full cross-covariances."""
-        self._grow(2)
-        n = self._n
-        x, y, psi = self._x[:3]
-        if kind == LINE:
-            rho, al = z
-            a = psi + al
-            ca, sa = math.cos(a), math.sin(a)
-            r = rho + x * ca + y * sa
-            Gv = np.array([[ca, sa, -x * sa + y * ca], [0.0, 0.0, 1.0]])
-            Gz = np.array([[1.0, -x * sa + y * ca], [0.0, 1.0]])
-            if r < 0:
-                r, a = -r, a + math.pi
-                Gv[0] *= -1
-                Gz[0] *= -1
-            f = np.array([r, _wrap(a)])
-        else:
-            Rr, b = z
-            a = psi + b
-            ca, sa = math.cos(a), math.sin(a)
-            f = np.array([x + Rr * ca, y + Rr * sa])
-            Gv = np.array([[1.0, 0.0, -Rr * sa], [0.0, 1.0, Rr * ca]])
-            Gz = np.array([[ca, -Rr * sa], [sa, Rr * ca]])
-        P = self._P
-        self._x[n : n + 2] = f
-        P[n : n + 2, :n] = Gv @ P[:3, :n]
-        P[:n, n : n + 2] = P[n : n + 2, :n].T
-        P[n : n + 2, n : n + 2] = Gv @ P[:3, :3] @ Gv.T + Gz @ R @ Gz.T
-        self._n = n + 2
-        self._types.append(kind)
-        self._intervals.append([])
-        if kind == LINE and seg is not None:
-            self._extend(n, seg)
-
-    def _extend(self, k: int, seg: np.ndarray) -> None:
-        """Add a measured segment (chair frame) to the secondary map of line slot k."""
-        x, y, psi = (float(v) for v in self._x[:3])
-        c, s = math.cos(psi), math.sin(psi)
-        a = float(self._x[k + 1])
-        tx, ty = -math.sin(a), math.cos(a)
-        (p0x, p0y), (p1x, p1y) = seg.tolist()
-        # tangent coordinate of each endpoint, in the global frame
-        u0 = (x + c * p0x - s * p0y) * tx + (y + s * p0x + c * p0y) * ty
-        u1 = (x + c * p1x - s * p1y) * tx + (y + s * p1x + c * p1y) * ty
-        s0, s1 = (u0, u1) if u0 <= u1 else (u1, u0)
+    def _extend(self, k: int, s0: float, s1: float) -> None:
+        """Add the tangent interval [s0, s1] of a measured segment to the secondary map of
+        line slot k, merging overlapping (within 5 cm) intervals."""
         iv = self._intervals[(k - 5) // 2]
         iv.append([s0, s1])
+        if len(iv) == 1:
+            return
         iv.sort()
         merged = [iv[0]]
         for lo, hi in iv[1:]:
@@ -413,59 +696,3 @@ class Slam:
             else:
                 merged.append([lo, hi])
         iv[:] = merged
-
-    def _measurements(self, f: Features):
-        """(kind, z, R, segment) of the features worth using."""
-        out = []
-        lengths = f.lengths()
-        fr, fa = self.p.line_floor
-        Rl = np.diag([fr * fr, fa * fa])
-        for i in range(f.n_lines):
-            if lengths[i] >= self.p.min_line_length:
-                z = np.array([f.rho[i], f.alpha[i]])
-                out.append((LINE, z, f.line_cov[i] + Rl, f.endpoints[i]))
-        cf = self.p.corner_floor**2 * np.eye(2)
-        for c in range(f.n_corners):
-            i, j = f.corner_lines[c]
-            if min(lengths[i], lengths[j]) < self.p.min_line_length:
-                continue
-            z, R = self._polar(f.corners[c], f.corner_cov[c] + cf)
-            out.append((CORNER, z, R, None))
-        return out
-
-    def _update_features(self, f: Features, init_only: bool = False) -> None:
-        meas = self._measurements(f)
-        plan = []
-        for kind in (LINE, CORNER):
-            items = [m for m in meas if m[0] == kind]
-            if not items:
-                continue
-            if init_only or not any(t == kind for t in self._types):
-                plan += [(m, -1, np.inf) for m in items]
-                continue
-            Z = np.array([m[1] for m in items])
-            Rs = np.array([m[2] for m in items])
-            j, d2, slots = self._associate(kind, Z, Rs)
-            plan += [(m, slots[jj], dd) for m, jj, dd in zip(items, j.tolist(), d2.tolist(),
-                                                             strict=True)]
-        for (kind, z, R, seg), k, d2 in plan:
-            if d2 <= self._g:
-                h, Hv, Hf = self._h_line(k) if kind == LINE else self._h_point(k)
-                if self._kalman(k, z, R, h, Hv, Hf, self._g) and kind == LINE:
-                    self._extend(k, seg)
-            elif d2 > self._gnew:
-                self._add(kind, z, R, seg)
-
-    def update(self, features: Features, doorway: Doorway | None = None) -> None:
-        """Correct with one scan's features (and the doorway when it is seen), one
-        measurement at a time; unmatched features are added to the map."""
-        if not self.started:
-            return
-        if doorway is not None:
-            z, R = self._polar(doorway.midpoint,
-                               doorway.covariance + self.p.door_floor**2 * np.eye(2))
-            h, Hv, Hf = self._h_point(3)
-            self._kalman(3, z, R, h, Hv, Hf, self._g)
-        self._update_features(features)
-        P = self._P[: self._n, : self._n]
-        P[:] = 0.5 * (P + P.T)

@@ -128,3 +128,32 @@ def test_twin_nees_monte_carlo_50():
     L = min(len(r) for r in runs)
     avg = np.mean([r[:L] for r in runs], axis=0)
     assert fraction_inside(avg, 3, 50) >= 0.9
+
+
+def test_kalman_kernel_is_the_dense_joseph_form():
+    """The sparse O(n²) kernel update equals (I − KH) P (I − KH)ᵀ + K R Kᵀ with the dense H."""
+    from pipeline.slam import _h_line, _kalman, _mirror
+
+    rng = np.random.default_rng(3)
+    n, k = 11, 7
+    L = rng.standard_normal((n, n))
+    P0 = L @ L.T * 1e-3 + 1e-4 * np.eye(n)
+    x0 = rng.standard_normal(n)
+    x0[k] = 3.0 + abs(x0[k])
+    Hv, Hf = np.zeros((2, 3)), np.zeros((2, 2))
+    h0, h1 = _h_line(x0, k, Hv, Hf)
+    z, R = np.array([h0 + 0.01, h1 - 0.002]), np.diag([1e-4, 1e-5])
+    x, P = x0.copy(), P0.copy()
+    assert _kalman(x, P, n, k, z, R, h0, h1, Hv, Hf, np.inf, np.zeros((2, n)), np.zeros((2, n)))
+    _mirror(P, n)
+    H = np.zeros((2, n))
+    H[:, :3], H[:, k:k + 2] = Hv, Hf
+    S = H @ P0 @ H.T + R
+    K = P0 @ H.T @ np.linalg.inv(S)
+    ImKH = np.eye(n) - K @ H
+    nu = z - np.array([h0, h1])
+    xe = x0 + K @ nu
+    xe[2] = np.pi - (np.pi - xe[2]) % (2 * np.pi)
+    assert np.allclose(x, xe, atol=1e-12, rtol=0)
+    assert np.allclose(P, ImKH @ P0 @ ImKH.T + K @ R @ K.T, atol=1e-14, rtol=0)
+    assert np.array_equal(P, P.T) and np.linalg.eigvalsh(P).min() > 0
