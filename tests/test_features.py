@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from raycast2d import box, cast, room, start_pose
 
-from pipeline.features import FeatureParams, extract, wrap
+from pipeline.features import FeatureParams, clusters, extract, segment_ranges, wrap
 from twin.observation import Scan
 
 MOUNT = (0.3, 0.0)
@@ -152,6 +152,65 @@ def test_empty_and_degenerate_scans():
     r = np.full(181, np.inf)
     r[50] = 2.0
     assert extract(Scan(0.0, r, ang)).n_lines == 0
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_scans_with_few_valid_beams(k):
+    """1–3 returns in a sea of no-returns: one cluster, no line, per-beam arrays right."""
+    ang = np.linspace(-np.pi / 2, np.pi / 2, 181)
+    r = np.full(181, np.inf)
+    r[80 : 80 + k] = 2.0
+    sc = Scan(0.0, r, ang, 10.0, MOUNT)
+    f = extract(sc)
+    assert f.n_lines == 0 and f.n_corners == 0 and f.line_cov.shape == (0, 2, 2)
+    assert f.valid.sum() == k and np.all(f.cluster[f.valid] == 0)
+    assert np.all(f.cluster[~f.valid] == -1) and np.all(np.isnan(f.xy[~f.valid]))
+    assert np.allclose(f.xy[80], [MOUNT[0] + 2.0 * np.cos(ang[80]), 2.0 * np.sin(ang[80])])
+    idx, runs = clusters(sc)
+    assert idx.tolist() == list(range(80, 80 + k)) and runs == [(0, k)]
+    for n in (1, 2, 3):  # scans of that many beams in all
+        a = np.radians(np.arange(n) - 1.0)  # 1° apart
+        g = extract(Scan(0.0, np.full(n, 2.0), a))
+        assert g.n_lines == 0 and g.xy.shape == (n, 2) and np.all(g.cluster == 0)
+
+
+def test_long_segment_covariance_matches_direct_formula():
+    """A near wall seen by 361 beams gives segments of well over 128 points; their Σ_ρα is
+    A⁻¹ B A⁻¹ (module docstring, step 3) computed directly from the points."""
+    wall = box(1.0, -4.0, 1.1, 4.0)
+    sc = cast(wall, np.zeros(3), mount=MOUNT, n=361, sigma=0.01, dropout=0.02,
+              rng=np.random.default_rng(3))
+    f = extract(sc)
+    assert f.n_lines == 1 and f.npoints[0] > 200
+    b0, b1 = f.beams[0]
+    ok = f.valid[b0 : b1 + 1]
+    p = f.xy[b0 : b1 + 1][ok]
+    phi = sc.angles[b0 : b1 + 1][ok]
+    n = np.array([np.cos(f.alpha[0]), np.sin(f.alpha[0])])
+    s = p @ np.array([-n[1], n[0]])
+    var = (0.01 * (np.cos(phi) * n[0] + np.sin(phi) * n[1])) ** 2
+    J = np.column_stack((-np.ones_like(s), s))
+    Ai = np.linalg.inv(J.T @ J)
+    cov = Ai @ (J.T * var) @ J @ Ai
+    assert np.allclose(f.line_cov[0], cov, rtol=1e-9, atol=0)
+
+
+def test_segment_ranges_agree_with_extract():
+    """segment_ranges' clusters and ranges are those behind extract's beams and cluster ids."""
+    walls, _, _ = pillar_room()
+    sc = cast(walls, np.array([1.5, -1.0, 0.3]), mount=MOUNT, dropout=0.05,
+              rng=np.random.default_rng(8))
+    idx, x, y, runs, segs, sums = segment_ranges(sc)
+    f = extract(sc)
+    assert np.array_equal(np.flatnonzero(f.valid), idx)
+    assert np.array_equal(f.xy[idx], np.column_stack((x, y)))
+    for c, (a, b) in enumerate(runs):
+        assert np.all(f.cluster[idx[a:b]] == c)
+    kept = {(int(idx[a]), int(idx[b - 1])) for a, b in segs}
+    assert {tuple(b) for b in f.beams.tolist()} <= kept and f.n_lines >= 4
+    a, b = segs[0]
+    rho, al = sums.fit(a, b)
+    assert np.all(np.abs(x[a:b] * np.cos(al) + y[a:b] * np.sin(al) - rho) <= 0.04 + 1e-12)
 
 
 @pytest.mark.parametrize("n", [180, 181, 361])
