@@ -16,7 +16,11 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
 ``wait``    the planner reports the doorway blocked (a person in it) or something is
             right in front of the chair: brake, keep replanning; after
             ``backoff_after`` s back off slowly by ``backoff_distance`` (a person may be
-            waiting for the chair to make room); give up after ``blocked_timeout`` s;
+            waiting for the chair to make room, or the chair has nosed into a corner),
+            turning towards the doorway as it goes;
+            give up after ``blocked_timeout`` s. The blockage clock runs on through
+            short bursts of tracking: only ``unblocked_after`` s of uninterrupted
+            tracking reset it (a chair stuck against a wall alternates track and wait);
 ``done``    the trajectory ended behind the doorway and the chair stopped.
 
 :func:`run_scenario` runs a pipeline against a :class:`twin.sim.Twin`, records what both
@@ -65,6 +69,8 @@ class LoopConfig:
     backoff_after: float = 3.0  # s blocked before the chair backs off to make room
     backoff_distance: float = 0.4  # m it backs off (once per blockage)
     backoff_speed: float = 0.12  # m/s
+    backoff_turn_rate: float = 0.3  # rad/s at most, turning towards the door while backing
+    unblocked_after: float = 1.0  # s of uninterrupted tracking that end a blockage
     keep_clear_paths: bool = True  # at a node, keep the current path if still free
     door_moved_tol: float = 0.05  # m: a door estimate moved more than this forces a replan
 
@@ -112,6 +118,7 @@ class DoorCrossing:
         self._planned_door: np.ndarray | None = None
         self._kept = 0
         self._backed = 0.0
+        self._tracking_since = 0.0
 
     def _make_localizer(self):
         if self.config.localization == "odometry":
@@ -197,8 +204,13 @@ class DoorCrossing:
             reason = "obstacle ahead" if obstacle else (
                 self.path.reason if self.path is not None else "stopping")
             return self._wait(t, reason)
-        self.blocked_since = None
-        self._backed = 0.0
+        if self.phase != "track":
+            self._tracking_since = t
+        if t - self._tracking_since >= cfg.unblocked_after:
+            # tracked long enough: the blockage is over (brief bursts of tracking between
+            # stops, e.g. nosing into a corner again and again, do not reset the clock)
+            self.blocked_since = None
+            self._backed = 0.0
         self.phase = "track"
         traj = self.path.trajectory
         ref = traj.state(t)
@@ -356,7 +368,7 @@ class DoorCrossing:
         if waited > cfg.backoff_after and self._backed < cfg.backoff_distance:
             # make room: someone may be waiting for the chair as it waits for them
             self._backed += abs(self._measured[0]) * DT
-            return self._command(max(-cfg.backoff_speed, u_last - du), 0.0)
+            return self._command(max(-cfg.backoff_speed, u_last - du), self._backoff_turn())
         if urgent:
             return self._command(0.0, 0.0)
         if u_last < 0.0:  # ending a back-off: ease out of it
@@ -364,6 +376,17 @@ class DoorCrossing:
         u = math.copysign(max(0.0, abs(u_last) - du), u_last)
         w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
         return self._command(u, w)
+
+    def _backoff_turn(self) -> float:
+        """Yaw rate while backing off: turn towards the doorway (SLAM estimate), so that a
+        chair that nosed into a wall next to the door faces it when it sets off again."""
+        if not self.started:
+            return 0.0
+        x, y, psi = (float(v) for v in self.localizer.pose)
+        dx, dy = (float(v) for v in np.asarray(self.localizer.door) - (x, y))
+        err = math.remainder(math.atan2(dy, dx) - psi, 2 * math.pi)
+        rate = self.config.backoff_turn_rate
+        return min(max(err, -rate), rate)
 
     def _command(self, u_ref: float, w_ref: float) -> tuple[float, float]:
         self._last_cmd = (float(u_ref), float(w_ref))

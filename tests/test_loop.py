@@ -164,3 +164,16 @@ waypoints = [[3.5, 6.2, 0.0], [2.0, 5.3, 3.0], [2.0, 5.3, 13.0], [0.5, 6.5, 17.0
     sc = load(f)
     assert sc.noise.dropout == 0.1 and sc.room.patches[0].friction == 0.15
     assert math.isclose(sc.person.position(8.0)[1], 5.3)
+
+
+def test_chair_nosed_into_the_side_wall_backs_off_and_crosses():
+    """Random room 195: a 0.81 m door abutting the side wall. The chair noses into the
+    wall next to the door and alternates between tracking and braking; the blockage clock
+    runs on through those bursts, so it backs off, turning towards the door, and crosses
+    (before: a 90 s timeout)."""
+    from twin.scenario import random_scenario
+
+    r = run_scenario(random_scenario(195, person_probability=1 / 3), seed=195)
+    assert r.metrics.crossed and not r.metrics.collision, r.metrics.result
+    backing = [s for s in r.samples if s.u_ref < 0]
+    assert backing and any(abs(s.w_ref) > 0.05 for s in backing)

@@ -181,7 +181,8 @@ def test_ctrl_c_writes_the_runs_so_far_and_exits_130(tmp_path, monkeypatch, caps
 
 
 def test_sigint_to_the_command_keeps_results(tmp_path):
-    p = _write(tmp_path, QUICK.replace("runs = 3", "runs = 40"))
+    # far more runs than 12 s can finish (a run takes ~0.2–0.5 s of a core)
+    p = _write(tmp_path, QUICK.replace("runs = 3", "runs = 1000"))
     out = tmp_path / "out.json"
     env = {**os.environ, "MUJOCO_GL": "egl"}
     proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "validate", str(p),
@@ -192,7 +193,7 @@ def test_sigint_to_the_command_keeps_results(tmp_path):
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
     doc = json.loads(out.read_text())
-    assert doc["interrupted"] and doc["finished"] < doc["total"] == 80
+    assert doc["interrupted"] and 0 < doc["finished"] < doc["total"] == 2000
     assert "INTERRUPTED" in stdout
 
 
