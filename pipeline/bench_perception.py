@@ -165,4 +165,7 @@ def bench_slam(counts=(20, 50, 200), observed: int = 20, repeat: int = 50) -> di
 
 def run() -> dict:
     """Bench rows for ``wheelchair-twin bench``: ``extract_ms`` and ``slam_ms``."""
+    from pipeline.jit import warm_up
+
+    warm_up()  # compile or load the kernels outside the timed blocks
     return {"extract_ms": bench_extract(), "slam_ms": bench_slam()}

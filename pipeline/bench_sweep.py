@@ -31,6 +31,9 @@ N_RUNS = 20
 def run(n_runs: int = N_RUNS) -> dict:
     tasks = make_tasks([GainSet("default", LoopConfig())],
                        ScenarioDistribution(person_probability=0.0), n_runs)
+    from pipeline.jit import warm_up
+
+    warm_up()  # the cache exists before the workers load it
     pools = {1: warm_pool(1), 2: warm_pool(2)}
     wall = {1: 0.0, 2: 0.0}
     cpu = {1: 0.0, 2: 0.0}

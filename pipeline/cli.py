@@ -113,7 +113,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         log = LogWriter(args.log, extra_columns=TRUTH_COLUMNS)
     from pipeline.cli_view import run_view
+    from pipeline.jit import warm_up
 
+    warm_up()  # says so when it compiles (the first run after an install)
     try:
         with run_view(args) as on_step, \
                 Progress(f"run {sc.name}", enabled=None if not args.quiet else False) as bar:

@@ -242,6 +242,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
             print(f"\nrun failed: gain set {row['gain_set']}, seed {row['seed']}: "
                   f"{row['error']}", file=sys.stderr)
 
+    if args.scheduler is None:
+        from pipeline.jit import warm_up
+
+        warm_up()  # compile here once, so that the pool's workers load the cache
     with Progress(f"validate {len(tasks)} runs",
                   enabled=None if not args.quiet else False) as bar:
         res = run_sweep(tasks, workers=args.workers, scheduler=args.scheduler,

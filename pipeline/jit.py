@@ -24,3 +24,64 @@ F = TypeVar("F", bound=Callable)
 def kernel(fn: F) -> F:
     """Compile ``fn`` with ``numba.njit(cache=True)``."""
     return numba.njit(cache=True, nogil=True)(fn)
+
+
+def _kernels(*modules) -> list:
+    return [v for m in modules for v in vars(m).values()
+            if isinstance(v, numba.core.dispatcher.Dispatcher)]
+
+
+def compiled_on_disk(*modules) -> bool:
+    """Whether numba's cache holds an entry for every kernel of these modules (False
+    after a fresh install, until the first run has compiled them)."""
+    import os
+
+    for k in _kernels(*modules):
+        cache = getattr(k, "_cache", None)
+        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+        if index is not None and not os.path.exists(index):
+            return False
+    return True
+
+
+def announce_compilation(stream=None) -> None:
+    """One line on ``stream`` (stderr) when the pipeline's kernels are about to be
+    compiled (the first run after an install takes ~15 s longer), nothing otherwise."""
+    import sys
+
+    from pipeline import features, slam
+
+    if not compiled_on_disk(features, slam):
+        print("wheelchair-twin: compiling the perception and SLAM kernels "
+              "(once after an install, about 15 s)…", file=stream or sys.stderr, flush=True)
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel now, on a small synthetic scan: a
+    wall 2 m ahead with a 1 m doorway in it and a side wall. Call it before starting a
+    process pool, so that the workers load the cache rather than each compile it."""
+    import math
+
+    import numpy as np
+
+    from pipeline.doorway import Doorway
+    from pipeline.features import extract
+    from pipeline.slam import Slam
+    from twin.observation import Scan
+
+    announce_compilation()
+    ang = np.linspace(-math.pi / 2, math.pi / 2, 181)
+    with np.errstate(divide="ignore"):
+        front = 2.0 / np.cos(ang)  # the wall x = 2
+        side = 1.5 / np.abs(np.sin(ang))  # side walls y = ±1.5
+    r = np.minimum(front, side)
+    y = r * np.sin(ang)
+    r[(np.abs(y) < 0.5) & (front <= side)] = np.inf  # the doorway
+    scan = Scan(0.0, r, ang, 10.0, (0.0, 0.0))
+    f = extract(scan)
+    door = Doorway(np.array([2.0, 0.0]), 1.0, 1e-4 * np.eye(2), "middle",
+                   np.array([[2.0, 0.5], [2.0, -0.5]]), np.array([1.0, 0.0]))
+    slam = Slam()
+    slam.start(f, door)
+    slam.predict(0.1, 0.0, 0.1)
+    slam.update(f, door)

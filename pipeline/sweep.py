@@ -153,7 +153,8 @@ def run_chunk(tasks: Sequence[RunTask]) -> list[dict]:
 
 
 def _worker_init() -> None:
-    """Pool worker start: Ctrl-C is the parent's business; warm the imports."""
+    """Pool worker start: Ctrl-C is the parent's business; warm the imports and load the
+    compiled kernels (``pipeline.jit.warm_up``) before the first run."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ.setdefault("MUJOCO_GL", "egl")
     for name in PRELOAD:
@@ -161,6 +162,9 @@ def _worker_init() -> None:
             __import__(name)
         except ImportError:
             pass
+    from pipeline.jit import warm_up
+
+    warm_up()
 
 
 def _warm(_: object = None) -> int:
