@@ -84,6 +84,9 @@ class Twin:
                              "the chair MJCF lacks body 'chair', sites 'h'/'laser', geom "
                              "'footprint' or actuators 'u_ref'/'w_ref'")
         self.chair = self._geometry()
+        rear, front = self.chair.footprint
+        # farthest footprint corner from the chair body's origin (a bound for people)
+        self._reach_radius = math.hypot(max(abs(rear), abs(front)), self.chair.width / 2)
         chair_bodies = [i for i in range(m.nbody) if _descends(m, i, self._body)]
         self._is_chair_geom = np.isin(m.geom_bodyid, chair_bodies)
         self._obstacles = np.array(
@@ -93,6 +96,7 @@ class Twin:
         self._is_obstacle = np.zeros(m.ngeom, bool)
         self._is_obstacle[self._obstacles] = True
         self._static_boxes: tuple[np.ndarray, np.ndarray] | None = None
+        self._moving = np.zeros(0, int)  # indices into _obstacles of moving (mocap) geoms
         self._person_mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p)]
                               for p in scene.people]
         nz = scenario.noise
@@ -269,18 +273,28 @@ class Twin:
         return bool(inside.any())
 
     def _obstacle_boxes(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """World (x, y) bounds of each obstacle, grown by the footprint radius + 0.5 m."""
-        m = self.model
-        obs = self._obstacles
-        if self._static_boxes is None or self._person_mocap:
-            rot = np.abs(d.geom_xmat[obs].reshape(-1, 3, 3))
-            centre = d.geom_xpos[obs] + np.einsum("kij,kj->ki", d.geom_xmat[obs].reshape(-1, 3, 3),
-                                                  m.geom_aabb[obs, :3])
-            half = np.einsum("kij,kj->ki", rot, m.geom_aabb[obs, 3:])
-            grow = m.geom_rbound[self._footprint] + 0.5
-            self._static_boxes = (centre[:, :2] - half[:, :2] - grow,
-                                  centre[:, :2] + half[:, :2] + grow)
+        """World (x, y) bounds of each obstacle, grown by the footprint radius + 0.5 m;
+        computed once, and each period again for the obstacles that move (people)."""
+        if self._static_boxes is None:
+            self._moving = np.flatnonzero(
+                self.model.body_mocapid[self.model.geom_bodyid[self._obstacles]] >= 0)
+            self._static_boxes = self._boxes(d, self._obstacles)
+        elif self._moving.size:  # people: their bounding spheres' boxes (cheap, safe)
+            lo, hi = self._static_boxes
+            g = self._obstacles[self._moving]
+            r = (self.model.geom_rbound[g] + self.model.geom_rbound[self._footprint]
+                 + 0.5)[:, None]
+            lo[self._moving] = d.geom_xpos[g, :2] - r
+            hi[self._moving] = d.geom_xpos[g, :2] + r
         return self._static_boxes
+
+    def _boxes(self, d: mujoco.MjData, geoms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m = self.model
+        rot = d.geom_xmat[geoms].reshape(-1, 3, 3)
+        centre = d.geom_xpos[geoms] + np.einsum("kij,kj->ki", rot, m.geom_aabb[geoms, :3])
+        half = np.einsum("kij,kj->ki", np.abs(rot), m.geom_aabb[geoms, 3:])
+        grow = m.geom_rbound[self._footprint] + 0.5
+        return centre[:, :2] - half[:, :2] - grow, centre[:, :2] + half[:, :2] + grow
 
     def _contacts(self) -> set[str]:
         """Names of obstacle geoms in contact with any chair geom now."""
@@ -321,6 +335,11 @@ class Twin:
         if dist > reach:
             step *= reach / dist
         nxt = here + step
+        centre = self.data.xpos[self._body]
+        if math.hypot(nxt[0] - centre[0], nxt[1] - centre[1]) - person.radius \
+                > PERSON_YIELD + self._reach_radius:
+            pos[:2] = nxt  # far from the chair: no need to yield
+            return
         gap_next = self._footprint_distance(nxt) - person.radius
         if gap_next < PERSON_YIELD and gap_next < self._footprint_distance(here) - person.radius:
             return  # wait
