@@ -108,9 +108,7 @@ class Trajectory:
     knots: np.ndarray = field(repr=False)  # (k, 2) the points joined
 
     def __post_init__(self) -> None:
-        self._sig = _Pieces(PPoly.from_spline(self.sigma_of_t))
-        self._s = _Pieces(self.s_of_sigma)
-        self._p = _Pieces(self.spline)
+        self._pieces: tuple[_Pieces, _Pieces, _Pieces] | None = None  # made on first use
 
     def state(self, t: float) -> DesiredState:
         """Desired state at absolute time ``t`` (held at the end, before t0 at the start).
@@ -119,15 +117,19 @@ class Trajectory:
         (:class:`_Pieces`): the closed loop asks for a state every period and the
         planner's checks many more; scipy's per-call overhead was most of the cost.
         """
+        if self._pieces is None:
+            self._pieces = (_Pieces(PPoly.from_spline(self.sigma_of_t)),
+                            _Pieces(self.s_of_sigma), _Pieces(self.spline))
+        sig_t, s_sig, p_s = self._pieces
         tau = min(max(t - self.t0, 0.0), self.duration)
-        sig, dsig, ddsig = self._sig.eval(tau)
+        sig, dsig, ddsig = sig_t.eval(tau)
         sig = min(max(sig, 0.0), self.length)
         if t - self.t0 < 0.0:
-            dsig, ddsig = self._sig.eval(0.0)[1:]
+            dsig, ddsig = sig_t.eval(0.0)[1:]
         elif tau >= self.duration:
             dsig = ddsig = 0.0
-        s = self._s.eval(sig)[0]
-        (px, d1x, d2x), (py, d1y, d2y) = self._p.eval2(s)
+        s = s_sig.eval(sig)[0]
+        (px, d1x, d2x), (py, d1y, d2y) = p_s.eval2(s)
         n1 = math.hypot(d1x, d1y)
         ds = dsig / n1
         dds = (ddsig - (d1x * d2x + d1y * d2y) / n1 * ds * ds) / n1
@@ -153,13 +155,12 @@ class _Pieces:
 
     def __init__(self, pp: PPoly) -> None:
         self.x = pp.x.tolist()
-        c = np.asarray(pp.c, float)
-        self.c = [c[:, i].tolist() for i in range(c.shape[1])]  # per interval, high → low
-        self.last = c.shape[1] - 1
+        self.c = np.asarray(pp.c, float)  # (order, intervals[, 2]), high → low
+        self.last = self.c.shape[1] - 1
 
     def _interval(self, v: float) -> tuple[list, float]:
         i = min(max(bisect.bisect_right(self.x, v) - 1, 0), self.last)
-        return self.c[i], v - self.x[i]
+        return self.c[:, i].tolist(), v - self.x[i]
 
     def eval(self, v: float) -> tuple[float, float, float]:
         """(p, p', p'') of a scalar piecewise polynomial at ``v``."""
