@@ -7,7 +7,10 @@
   with a fixed distance threshold, then a plain recursive end-point-fit split (Douglas–
   Peucker); each piece is the chord between its end points.
 * :func:`run`: ``extract_ms`` (per 181-beam scan) and ``slam_ms`` keyed by the number of
-  features in the state (``"20"``, ``"50"``, ``"200"``), one core, median of repeats.
+  features in the state (``"20"``, ``"50"``, ``"200"``), one core, median of repeats; on
+  the real logs (``../shared/data/laser``, when present) ours and the baseline side by
+  side: ``real_{intel,aces}_explained[_baseline]``, ``…_ms_per_scan[_baseline]`` and
+  ``…_speedup_vs_baseline``.
 """
 
 from __future__ import annotations
@@ -163,9 +166,45 @@ def bench_slam(counts=(20, 50, 200), observed: int = 20, repeat: int = 50) -> di
     return {str(n): slam_step_ms(n, min(observed, n), repeat) for n in counts}
 
 
+#: the real SICK logs (CARMEN), looked for beside the checkout and beside the working folder
+REAL_LOGS = {"intel": "intel-corrected.log.gz", "aces": "aces-corrected.log.gz"}
+
+
+def _real_data_dir():
+    from pathlib import Path
+
+    for base in (Path(__file__).resolve().parents[1], Path.cwd()):
+        d = base.parent / "shared" / "data" / "laser"
+        if all((d / f).exists() for f in REAL_LOGS.values()):
+            return d
+    return None
+
+
+def bench_real(repeat: int = 3) -> dict:
+    """On the real scans (when found): explained fraction and ms per scan of our
+    extraction and of the baseline, side by side in this run, and the speed-up."""
+    from pipeline.carmen import REAL_PARAMS, read_scans
+
+    d = _real_data_dir()
+    if d is None:
+        return {}
+    out = {}
+    for name, f in REAL_LOGS.items():
+        scans = read_scans(d / f)
+        ours = real_data_metric(scans, lambda s: feature_segments(s, REAL_PARAMS), repeat)
+        base = real_data_metric(scans, baseline_segments, repeat)
+        out[f"real_{name}_explained"] = ours["explained"]
+        out[f"real_{name}_explained_baseline"] = base["explained"]
+        out[f"real_{name}_ms_per_scan"] = ours["ms_per_scan"]
+        out[f"real_{name}_ms_per_scan_baseline"] = base["ms_per_scan"]
+        out[f"real_{name}_speedup_vs_baseline"] = base["ms_per_scan"] / ours["ms_per_scan"]
+    return out
+
+
 def run() -> dict:
-    """Bench rows for ``wheelchair-twin bench``: ``extract_ms`` and ``slam_ms``."""
+    """Bench rows for ``wheelchair-twin bench``: ``extract_ms``, ``slam_ms`` and, when the
+    real logs are found, the ``real_*`` rows of :func:`bench_real`."""
     from pipeline.jit import warm_up
 
     warm_up()  # compile or load the kernels outside the timed blocks
-    return {"extract_ms": bench_extract(), "slam_ms": bench_slam()}
+    return {"extract_ms": bench_extract(), "slam_ms": bench_slam(), **bench_real()}
