@@ -174,11 +174,13 @@ class Twin:
         vec = (self._local_dirs @ rot.T).ravel()
         mujoco.mj_multiRay(m, d, d.site_xpos[self._site_laser], vec, LASER_GROUPS, 1, -1,
                            self._geomid, self._dist, None, self._angles.size, nz.max_range)
-        r = self._dist.copy()
-        hit = self._geomid >= 0
+        # noise drawn for every beam (one call), then no-returns and returns beyond the
+        # range set to inf
         if nz.range_sigma > 0:
-            r[hit] += self._rng_laser.normal(0.0, nz.range_sigma, int(hit.sum()))
-        r[~hit | (r > nz.max_range)] = np.inf
+            r = self._dist + self._rng_laser.normal(0.0, nz.range_sigma, self._dist.size)
+        else:
+            r = self._dist.copy()
+        r[(self._geomid < 0) | (r > nz.max_range)] = np.inf
         if nz.dropout > 0:
             r[self._rng_drop.random(r.size) < nz.dropout] = np.nan
         return Scan(self.time, r, self._angles.copy(), nz.max_range, self.chair.laser_mount)
@@ -186,15 +188,15 @@ class Twin:
     def encoders(self) -> Encoders:
         """Quantised wheel ticks and the speeds differenced over the last 20 ms chunk."""
         tpr = self.scenario.noise.encoder_ticks
-        q = self.data.qpos[self._wheel_q]
-        ticks = np.floor(q * tpr / (2 * math.pi)).astype(np.int64)
-        prev = np.floor(self._q_prev * tpr / (2 * math.pi)).astype(np.int64)
+        k = tpr / (2 * math.pi)
+        (qr, ql), (pr, pl) = self.data.qpos[self._wheel_q].tolist(), self._q_prev.tolist()
+        tr, tl = math.floor(qr * k), math.floor(ql * k)
         window = CHUNK_STEPS * self.model.opt.timestep
-        dphi = (ticks - prev) * (2 * math.pi / tpr) / window
+        dr = (tr - math.floor(pr * k)) / k / window  # wheel rates from the tick counts
+        dl = (tl - math.floor(pl * k)) / k / window
         r, dtrack = self.chair.wheel_radius, self.chair.track
-        u = r * (dphi[0] + dphi[1]) / 2
-        w = r * (dphi[0] - dphi[1]) / dtrack
-        return Encoders(self.time, ticks, tpr, float(u), float(w), window)
+        return Encoders(self.time, np.array((tr, tl), np.int64), tpr, r * (dr + dl) / 2,
+                        r * (dr - dl) / dtrack, window)
 
     # ------------------------------------------------------------------ ground truth
     def truth(self) -> GroundTruth:
