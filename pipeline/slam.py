@@ -20,7 +20,9 @@ with pose 0 and zero pose covariance (the frame *is* that pose).
 **Predict** (eq. 2, with the heading at mid-step, a second-order form of the same model):
 ``x += u Δt cos(ψ + ωΔt/2)``, ``y += u Δt sin(ψ + ωΔt/2)``, ``ψ += ωΔt`` from the
 commanded (u, ω) — the paper uses no odometry — or, with ``odometry="encoders"``, the
-encoders' (u, ω). Process noise Φ enters through the velocities,
+encoders' (u, ω). The commands pass first through the dynamic model of the chair
+(:meth:`Slam.command_velocity`, the servo's first-order lag in θ1…θ6) unless
+``command_theta`` is ``None``. Process noise Φ enters through the velocities,
 ``Q = diag(σ_u², σ_ω²)`` with ``σ_u = σ_u0 + k_u |u|`` and ``σ_ω = σ_ω0 + k_ω |ω| + k_uω |u|``
 (defaults per velocity source in :class:`SlamParams`), mapped by the Jacobian G.
 
@@ -72,6 +74,7 @@ from scipy.stats import chi2
 from pipeline.doorway import Doorway
 from pipeline.features import Features
 from pipeline.jit import kernel
+from twin.dynamics import THETA_55KG
 
 LINE, CORNER = 0, 1
 
@@ -101,6 +104,11 @@ class SlamParams:
         pose_floor: (σ_x, σ_y, σ_ψ) added per 0.1 s whatever the velocities (wheel slip,
             the lateral and standstill errors the unicycle model cannot express).
         capacity: initial number of feature slots (the buffers grow by doubling).
+        command_theta: with ``odometry="command"``, the θ1…θ6 of the dynamic model
+            (paper §II-E 1) through which the commands become the chair's velocities
+            in the prediction (:meth:`Slam.command_velocity`); the default is the
+            controller's prior, the 55 kg chair of Martins et al. ``None``: the
+            commands are taken as the velocities themselves (the paper's SLAM).
     """
 
     odometry: str = "command"
@@ -117,6 +125,7 @@ class SlamParams:
     door_floor: float = 0.02
     pose_floor: tuple[float, float, float] = (0.0015, 0.0015, math.radians(0.08))
     capacity: int = 32
+    command_theta: tuple[float, ...] | None = tuple(float(v) for v in THETA_55KG)
 
     def noise(self) -> tuple[float, float, float, float, float]:
         """(σ_u0, k_u, σ_ω0, k_ω, k_uω) with the defaults of the odometry source."""
@@ -553,6 +562,7 @@ class Slam:
         self._types: list[int] = []
         self._intervals: list[list[list[float]]] = []  # per feature (lines only used)
         self._no_door = (np.zeros(2), np.zeros((2, 2)))
+        self._nu: tuple[float, float] | None = None  # the command model's (u, ω)
         self.started = False
 
     # ------------------------------------------------------------------ properties
@@ -637,6 +647,7 @@ class Slam:
         self._n = 5
         self._x[:] = 0.0
         self._P[:] = 0.0
+        self._nu = None
         self._types = []
         self._intervals = []
         self._x[3:5] = doorway.midpoint
@@ -647,11 +658,41 @@ class Slam:
     # ------------------------------------------------------------------ predict
     def predict(self, u: float, w: float, dt: float) -> None:
         """Propagate the pose with eq. 2 from (u, ω) over ``dt`` (commands or encoders,
-        per ``SlamParams.odometry``); the map is static."""
+        per ``SlamParams.odometry``; commands through :meth:`command_velocity`); the map
+        is static."""
         if not self.started:
             return
+        if self.p.odometry == "command" and self.p.command_theta is not None:
+            u, w = self.command_velocity(u, w, dt)
         _predict(self._x, self._P, self._n, float(u), float(w), float(dt), self._noise,
                  self._floor2)
+
+    def command_velocity(self, u_ref: float, w_ref: float, dt: float) -> tuple[float, float]:
+        """The mean (u, ω) over the next ``dt`` of a chair driven by the commands
+        (u_ref, ω_ref), by the dynamic model of ``SlamParams.command_theta``:
+
+            θ1 u̇ = u_ref + θ3 ω² − θ4 u,    θ2 ω̇ = ω_ref − θ5 u ω − θ6 ω
+
+        with the quadratic terms frozen at the period's start, each a first-order lag
+        solved exactly: ``v(τ) = v∞ + (v0 − v∞) e^(−τ/T)``, mean over the period
+        ``v∞ + (v0 − v∞) T/dt (1 − e^(−dt/T))``, ``T = θ1/θ4`` (≈ 0.37 s) and ``θ2/θ6``.
+        The model's own (u, ω) are kept for the next period (no odometry is read). A
+        command is not a velocity: the chair's speed lags it by ~0.4 s, by ~0.3 m/s when
+        the chair accelerates at 0.8 m/s², and a chair that brakes hard coasts on for
+        ~10 cm, which the prediction from the bare commands (the paper) misses.
+        """
+        t1, t2, t3, t4, t5, t6 = self.p.command_theta
+        u0, w0 = self._nu if self._nu is not None else (
+            u_ref / t4, w_ref / t6)  # at the start: at rest or in the commands' steady state
+        u_inf = (u_ref + t3 * w0 * w0) / t4
+        w_inf = (w_ref - t5 * u0 * w0) / t6
+        out = []
+        for v0, v_inf, T in ((u0, u_inf, t1 / t4), (w0, w_inf, t2 / t6)):
+            e = math.exp(-dt / T)
+            out.append((v_inf + (v0 - v_inf) * e, v_inf + (v0 - v_inf) * T / dt * (1.0 - e)))
+        (u1, u_mean), (w1, w_mean) = out
+        self._nu = (u1, w1)
+        return u_mean, w_mean
 
     # ------------------------------------------------------------------ update
     def update(self, features: Features, doorway: Doorway | None = None) -> None:

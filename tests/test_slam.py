@@ -157,3 +157,41 @@ def test_kalman_kernel_is_the_dense_joseph_form():
     assert np.allclose(x, xe, atol=1e-12, rtol=0)
     assert np.allclose(P, ImKH @ P0 @ ImKH.T + K @ R @ K.T, atol=1e-14, rtol=0)
     assert np.array_equal(P, P.T) and np.linalg.eigvalsh(P).min() > 0
+
+
+def test_command_velocity_follows_the_dynamic_model():
+    """The prediction's commands → velocities (θ model, first-order lags solved exactly)
+    against the model integrated by scipy: the mean (u, ω) of each 0.1 s period."""
+    from scipy.integrate import solve_ivp
+
+    from twin.dynamics import THETA_55KG, velocity_derivatives
+
+    slam = Slam(SlamParams(odometry="command"))
+    slam._nu = (0.0, 0.0)  # at rest
+    cmds = [(0.5, 0.3)] * 8 + [(0.0, -0.2)] * 8  # a start, then a hard stop while turning
+    nu = np.zeros(2)
+    us = []
+    for u_ref, w_ref in cmds:
+        def rhs(t, y, u_ref=u_ref, w_ref=w_ref):
+            return [*velocity_derivatives(THETA_55KG, y[0], y[1], u_ref, w_ref), y[0], y[1]]
+
+        sol = solve_ivp(rhs, (0.0, 0.1), [*nu, 0.0, 0.0], rtol=1e-10, atol=1e-12)
+        nu = sol.y[:2, -1]
+        mean = sol.y[2:, -1] / 0.1
+        got = slam.command_velocity(u_ref, w_ref, 0.1)
+        assert np.allclose(got, mean, atol=2e-3), (got, mean)
+        assert np.allclose(slam._nu, nu, atol=2e-3)
+        us.append(slam._nu[0])
+    assert us[8] > 0.3 and 0.0 < us[-1] < 0.1  # it coasts to a stop, not at once
+
+
+def test_in_the_loop_with_a_person_the_filter_stays_consistent():
+    """door-person: the chair brakes hard for the person in the doorway. From the bare
+    commands the prediction missed the ~10 cm it coasts on and the average NEES was
+    13–16; through the dynamic model it is near the 3 of a consistent 3-dof filter."""
+    from pipeline.loop import run_scenario
+    from twin.scenario import load
+
+    for seed in (0, 1):
+        m = run_scenario(load("door-person"), seed=seed).metrics
+        assert m.crossed and m.nees_mean < 5.0, (seed, m.nees_mean)
