@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 from raycast2d import box, cast
 
+from pipeline import doorway as dw
 from pipeline.doorway import DoorParams, detect, detect_all
-from pipeline.features import extract
+from pipeline.features import Features, extract
+from twin.observation import Scan
 
 
 def to_chair(axle, p):
@@ -87,6 +89,74 @@ def test_person_in_front_of_a_wall_is_not_a_door():
     person = box(2.8, 3.0, 3.2, 3.4)
     sc = cast(np.concatenate((walls, person)), START, mount=MOUNT, rng=np.random.default_rng(5))
     assert detect_all(sc, extract(sc)) == []
+
+
+def two_door_walls():
+    """The twin's room with two openings in the door wall, 0.9 m and 0.8 m wide."""
+    walls = wall_room((0.6, 1.5))[:-4]  # without the door wall's right part (one box)
+    return np.concatenate((walls, box(1.5, 5.0, 2.6, 5.12), box(3.4, 5.0, 4.0, 5.12)))
+
+
+def test_detect_all_closest_first():
+    pose = np.array([1.2, 2.0, np.pi / 2])  # nearer the left opening
+    sc = cast(two_door_walls(), pose, mount=MOUNT, rng=np.random.default_rng(6))
+    doors = detect_all(sc, extract(sc))
+    assert len(doors) == 2
+    dist = [np.linalg.norm(d.midpoint - sc.mount) for d in doors]
+    assert dist[0] < dist[1]
+    assert [d.disposition for d in doors] == ["middle", "middle"]
+    assert np.allclose([d.width for d in doors], [0.9, 0.8], atol=0.1)
+    assert detect(sc, extract(sc)).midpoint.tolist() == doors[0].midpoint.tolist()
+    for d in doors:
+        assert isinstance(d.width, float) and d.disposition in ("left", "middle", "right")
+        assert d.midpoint.shape == (2,) and d.normal.shape == (2,)
+        assert d.covariance.shape == (2, 2) and d.jambs.shape == (2, 2)
+        assert np.array_equal(d.covariance, d.covariance.T)
+        assert d.width == pytest.approx(np.linalg.norm(d.jambs[0] - d.jambs[1]), abs=1e-12)
+        assert np.linalg.norm(d.normal) == pytest.approx(1.0) and d.normal @ d.midpoint > 0
+
+
+@pytest.mark.parametrize("n", [90, 361])
+def test_other_beam_counts(n):
+    sc = cast(wall_room((1.5, 2.4)), START, mount=MOUNT, n=n, rng=np.random.default_rng(7))
+    d = detect(sc, extract(sc))
+    assert d is not None and d.disposition == "middle" and abs(d.width - 0.9) < 0.1
+
+
+def test_degenerate_inputs():
+    ang = np.linspace(-np.pi / 2, np.pi / 2, 181)
+    for r in (np.full(181, np.inf), np.full(181, np.nan)):
+        sc = Scan(0.0, r, ang, 10.0, MOUNT)
+        assert detect_all(sc, extract(sc)) == []
+    empty = Scan(0.0, np.zeros(0), np.zeros(0), 10.0, MOUNT)
+    assert detect(empty, extract(empty)) is None
+    wall = Scan(0.0, np.where(np.abs(ang) < 0.4, 2.0 / np.cos(ang), np.inf), ang, 10.0, MOUNT)
+    f = extract(wall)
+    assert f.n_lines == 1 and detect_all(wall, f) == []
+    no_lines = Features(0.0, f.rho[:0], f.alpha[:0], f.line_cov[:0], f.endpoints[:0],
+                        f.beams[:0], f.npoints[:0], np.zeros((0, 2)), np.zeros((0, 2, 2)),
+                        np.zeros(0, bool), np.zeros((0, 2), int), f.xy, f.valid, f.cluster,
+                        f.origin)
+    assert detect_all(wall, no_lines) == []
+
+
+def test_kernel_helpers_match_numpy():
+    """The kernels' binary search is numpy's; their 2-vector products are numpy's to an ulp
+    (the fused multiply-adds of OpenBLAS's ddot / dgemv)."""
+    rng = np.random.default_rng(8)
+    ang = np.sort(rng.uniform(-2.0, 2.0, 50))
+    ang[10:13] = ang[10]  # repeated angles
+    for v in [*rng.uniform(-2.5, 2.5, 200), ang[10], ang[0], ang[-1], np.nan]:
+        assert dw._beams_between(ang, v, v) == (
+            np.searchsorted(ang, v, side="right"), np.searchsorted(ang, v, side="left"))
+    a, b = rng.normal(size=(2, 500, 2))
+    for x, y in zip(a, b, strict=True):
+        ulp = np.spacing(abs(x @ y)) + np.spacing(abs(x[0] * y[0]))
+        assert abs(dw._dot(x[0], x[1], y[0], y[1]) - x @ y) <= ulp
+        assert abs(dw._norm(x[0], x[1]) - np.linalg.norm(x)) <= np.spacing(np.linalg.norm(x))
+    rows = a @ b[0]
+    for k, x in enumerate(a):
+        assert abs(dw._row(x[0], x[1], b[0, 0], b[0, 1]) - rows[k]) <= np.spacing(abs(rows[k]))
 
 
 def _twin_rate(seeds, **kw):
