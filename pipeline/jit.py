@@ -4,8 +4,9 @@ The per-scan stages (feature extraction, the sequential EKF) are loops over a fe
 points and a few dozen small matrices; in plain numpy each step costs a numpy call
 (≈1 µs of overhead) for a few flops. numba compiles those loops once (the first call in a
 fresh install, a few seconds; then loaded from numba's cache next to the module, or
-numba's per-user cache when that folder is read-only). ``NUMBA_DISABLE_JIT=1`` runs the
-same kernels as plain Python (slow, for debugging with pdb).
+numba's per-user cache when that folder is read-only). The kernels need numba: a few
+use LLVM's fused multiply-add (``llvm.fma``, exact IEEE) to round as numpy's BLAS does, so
+``NUMBA_DISABLE_JIT=1`` does not run them as plain Python.
 
 Kernels are compiled without ``fastmath`` so that results are IEEE-exact and identical on
 every run (the sweeps rely on runs being pure functions of their seed).
@@ -46,14 +47,14 @@ def compiled_on_disk(*modules) -> bool:
 
 def announce_compilation(stream=None) -> None:
     """One line on ``stream`` (stderr) when the pipeline's kernels are about to be
-    compiled (the first run after an install takes ~15 s longer), nothing otherwise."""
+    compiled (the first run after an install takes ~20 s longer), nothing otherwise."""
     import sys
 
-    from pipeline import features, slam
+    from pipeline import doorway, features, slam
 
-    if not compiled_on_disk(features, slam):
+    if not compiled_on_disk(doorway, features, slam):
         print("wheelchair-twin: compiling the perception and SLAM kernels "
-              "(once after an install, about 15 s)…", file=stream or sys.stderr, flush=True)
+              "(once after an install, about 20 s)…", file=stream or sys.stderr, flush=True)
 
 
 def warm_up() -> None:
@@ -64,7 +65,7 @@ def warm_up() -> None:
 
     import numpy as np
 
-    from pipeline.doorway import Doorway
+    from pipeline.doorway import Doorway, detect_all
     from pipeline.features import extract
     from pipeline.slam import Slam
     from twin.observation import Scan
@@ -79,6 +80,7 @@ def warm_up() -> None:
     r[(np.abs(y) < 0.5) & (front <= side)] = np.inf  # the doorway
     scan = Scan(0.0, r, ang, 10.0, (0.0, 0.0))
     f = extract(scan)
+    detect_all(scan, f)
     door = Doorway(np.array([2.0, 0.0]), 1.0, 1e-4 * np.eye(2), "middle",
                    np.array([[2.0, 0.5], [2.0, -0.5]]), np.array([1.0, 0.0]))
     slam = Slam()

@@ -4,17 +4,17 @@ import os
 import subprocess
 import sys
 
-from pipeline import features, jit, slam
+from pipeline import doorway, features, jit, slam
 
 
 def test_warm_up_leaves_every_kernel_on_disk():
     jit.warm_up()
-    assert jit.compiled_on_disk(features, slam)
+    assert jit.compiled_on_disk(doorway, features, slam)
 
 
 def test_an_empty_cache_is_reported_and_announced(tmp_path):
-    code = ("import io; from pipeline import features, slam, jit; "
-            "print(jit.compiled_on_disk(features, slam)); "
+    code = ("import io; from pipeline import doorway, features, slam, jit; "
+            "print(jit.compiled_on_disk(doorway, features, slam)); "
             "s = io.StringIO(); jit.announce_compilation(s); print('compiling' in s.getvalue())")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "empty"), "MUJOCO_GL": "egl"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
@@ -23,4 +23,4 @@ def test_an_empty_cache_is_reported_and_announced(tmp_path):
 
 
 def test_kernels_are_found():
-    assert len(jit._kernels(features)) >= 5 and len(jit._kernels(slam)) >= 5
+    assert all(len(jit._kernels(m)) >= 5 for m in (doorway, features, slam))
