@@ -93,8 +93,10 @@ class Twin:
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in scene.obstacles],
             dtype=int,
         )
-        self._is_obstacle = np.zeros(m.ngeom, bool)
-        self._is_obstacle[self._obstacles] = True
+        # per geom: 1 chair, 2 obstacle, 0 else; a contact pair multiplies to 2 when it is
+        # chair against obstacle
+        self._geom_code = np.where(self._is_chair_geom, 1, 0).astype(np.int8)
+        self._geom_code[self._obstacles] = 2
         self._static_boxes: tuple[np.ndarray, np.ndarray] | None = None
         self._moving = np.zeros(0, int)  # indices into _obstacles of moving (mocap) geoms
         self._person_mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p)]
@@ -304,12 +306,11 @@ class Twin:
         if d.ncon == 0:
             return set()
         pairs = d.contact.geom[: d.ncon]
-        chair = self._is_chair_geom[pairs]
-        obst = self._is_obstacle[pairs]
-        hits = (chair[:, 0] & obst[:, 1]) | (chair[:, 1] & obst[:, 0])
+        code = self._geom_code[pairs]
+        hits = code[:, 0] * code[:, 1] == 2
         if not hits.any():
             return set()
-        other = np.where(obst[hits][:, 1], pairs[hits][:, 1], pairs[hits][:, 0])
+        other = np.where(code[hits][:, 1] == 2, pairs[hits][:, 1], pairs[hits][:, 0])
         return {self.model.geom(int(g)).name for g in other}
 
     def _body_velocity(self) -> np.ndarray:
