@@ -2,7 +2,8 @@
 
 The same runs (default gains, ``N_RUNS`` seeded random rooms without a person) go
 through a warm one-worker pool and a warm two-worker pool, in paired blocks
-1, 2, 2, 1 so that load from other work on the machine hits both alike. Keys:
+1, 2, 2, 1, 1, 2, 2, 1 so that load from other work on the machine hits both alike (on
+the shared 2-core machine a single 1, 2, 2, 1 round read anywhere from 1.8 to 2.4). Keys:
 
 * ``sweep_runs_per_minute_1_worker``, ``sweep_runs_per_minute_2_workers``: runs finished
   per minute of wall-clock time, pool start-up excluded (workers are reused);
@@ -26,6 +27,7 @@ from pipeline.loop import LoopConfig
 from pipeline.sweep import make_tasks, run_sweep, warm_pool
 
 N_RUNS = 20
+ORDER = (1, 2, 2, 1) * 2  # pool sizes of the timed blocks
 
 
 def run(n_runs: int = N_RUNS) -> dict:
@@ -39,7 +41,7 @@ def run(n_runs: int = N_RUNS) -> dict:
     cpu = {1: 0.0, 2: 0.0}
     rows = []
     try:
-        for w in (1, 2, 2, 1):
+        for w in ORDER:
             c0 = _pool_cpu(pools[w])
             t0 = time.perf_counter()
             res = run_sweep(tasks, workers=w, pool=pools[w], chunk=1)
@@ -49,14 +51,15 @@ def run(n_runs: int = N_RUNS) -> dict:
     finally:
         for p in pools.values():
             p.shutdown(wait=True)
-    rpm = {w: 60.0 * 2 * n_runs / wall[w] for w in wall}
+    per_pool = ORDER.count(1) * n_runs  # runs timed on each pool
+    rpm = {w: 60.0 * per_pool / wall[w] for w in wall}
     return {
         "sweep_runs_per_minute_1_worker": rpm[1],
         "sweep_runs_per_minute_2_workers": rpm[2],
         "sweep_speedup_2_workers": wall[1] / wall[2],
         "sweep_identical": all(r == rows[0] for r in rows),
-        "sweep_cpu_s_per_run_1_worker": cpu[1] / (2 * n_runs),
-        "sweep_cpu_s_per_run_2_workers": cpu[2] / (2 * n_runs),
+        "sweep_cpu_s_per_run_1_worker": cpu[1] / per_pool,
+        "sweep_cpu_s_per_run_2_workers": cpu[2] / per_pool,
         "sweep_core_share_2_workers": cpu[2] / (2 * wall[2]),
         "sweep_load_avg": os.getloadavg()[0],
         "sweep_bench_runs": n_runs,
