@@ -15,6 +15,7 @@ every run (the sweeps rely on runs being pure functions of their seed).
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import contextmanager
 from typing import TypeVar
 
 import numba
@@ -61,6 +62,41 @@ def warm_up() -> None:
     """Compile (or load from the cache) every kernel now, on a small synthetic scan: a
     wall 2 m ahead with a 1 m doorway in it and a side wall. Call it before starting a
     process pool, so that the workers load the cache rather than each compile it."""
+    announce_compilation()
+    with _interruptible():
+        _compile_all()
+
+
+@contextmanager
+def _interruptible():
+    """Ctrl-C while numba compiles: numba may turn the KeyboardInterrupt into an error of
+    its own (e.g. a RuntimeError while saving the cache); report it as the interrupt it
+    was. An interrupted save leaves nothing that the next run would load."""
+    import signal
+    import threading
+
+    hit = []
+
+    def on_sigint(signum, frame):
+        hit.append(signum)
+        raise KeyboardInterrupt
+
+    # only where Ctrl-C raises KeyboardInterrupt now (not in pool workers, which ignore it)
+    main = threading.current_thread() is threading.main_thread() and \
+        signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    old = signal.signal(signal.SIGINT, on_sigint) if main else None
+    try:
+        yield
+    except Exception:
+        if hit:
+            raise KeyboardInterrupt from None
+        raise
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
+
+
+def _compile_all() -> None:
     import math
 
     import numpy as np
@@ -70,7 +106,6 @@ def warm_up() -> None:
     from pipeline.slam import Slam
     from twin.observation import Scan
 
-    announce_compilation()
     ang = np.linspace(-math.pi / 2, math.pi / 2, 181)
     with np.errstate(divide="ignore"):
         front = 2.0 / np.cos(ang)  # the wall x = 2

@@ -24,3 +24,22 @@ def test_an_empty_cache_is_reported_and_announced(tmp_path):
 
 def test_kernels_are_found():
     assert all(len(jit._kernels(m)) >= 5 for m in (doorway, features, slam))
+
+
+def test_ctrl_c_while_compiling_is_an_interrupt_not_numbas_error():
+    """numba can turn a KeyboardInterrupt during compilation into an error of its own
+    (seen: a RuntimeError while it saved the cache); warm_up reports the interrupt."""
+    import signal
+
+    import pytest
+
+    with pytest.raises(KeyboardInterrupt):
+        with jit._interruptible():
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+            except KeyboardInterrupt:
+                raise RuntimeError("no compiled object yet") from None
+    with pytest.raises(RuntimeError):  # without a Ctrl-C, errors stay what they are
+        with jit._interruptible():
+            raise RuntimeError("a real error")
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -185,6 +185,10 @@ def test_sigint_to_the_command_keeps_results(tmp_path):
     p = _write(tmp_path, QUICK.replace("runs = 3", "runs = 1000"))
     out = tmp_path / "out.json"
     env = {**os.environ, "MUJOCO_GL": "egl"}
+    # the kernels compiled for the package the command imports (from this folder: the
+    # installed one, whose cache may still be empty), so that the 12 s are spent on runs
+    subprocess.run([sys.executable, "-c", "from pipeline.jit import warm_up; warm_up()"],
+                   cwd=tmp_path, env=env, check=True, capture_output=True)
     proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "validate", str(p),
                              "--workers", "2", "--json", str(out)], cwd=tmp_path, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
