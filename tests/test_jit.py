@@ -33,13 +33,18 @@ def test_ctrl_c_while_compiling_is_an_interrupt_not_numbas_error():
 
     import pytest
 
-    with pytest.raises(KeyboardInterrupt):
-        with jit._interruptible():
-            try:
-                os.kill(os.getpid(), signal.SIGINT)
-            except KeyboardInterrupt:
-                raise RuntimeError("no compiled object yet") from None
-    with pytest.raises(RuntimeError):  # without a Ctrl-C, errors stay what they are
-        with jit._interruptible():
-            raise RuntimeError("a real error")
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # as in an interactive run (a job started in the background inherits SIGINT ignored)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with jit._interruptible():
+                try:
+                    os.kill(os.getpid(), signal.SIGINT)
+                except KeyboardInterrupt:
+                    raise RuntimeError("no compiled object yet") from None
+        with pytest.raises(RuntimeError):  # without a Ctrl-C, errors stay what they are
+            with jit._interruptible():
+                raise RuntimeError("a real error")
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, before)

@@ -189,9 +189,12 @@ def test_sigint_to_the_command_keeps_results(tmp_path):
     # installed one, whose cache may still be empty), so that the 12 s are spent on runs
     subprocess.run([sys.executable, "-c", "from pipeline.jit import warm_up; warm_up()"],
                    cwd=tmp_path, env=env, check=True, capture_output=True)
+    # SIGINT back to its default in the child: a CI job started in the background inherits
+    # it ignored, and then Python installs no KeyboardInterrupt handler
     proc = subprocess.Popen([sys.executable, "-m", "twin.cli", "validate", str(p),
                              "--workers", "2", "--json", str(out)], cwd=tmp_path, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(12.0)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
