@@ -35,7 +35,7 @@ the features and the parameters as contiguous arrays and plain floats and ints, 
 the :class:`Doorway` records from the rows the kernel returns. The kernels give the same
 doorways, with the same values to the bit, as the numpy/Python code they replace: the same
 operations in the same order, with libm's ``cos``/``sin``/``atan2``/``hypot`` as ``math``
-and numpy use, CPython's ``math.hypot`` (:func:`pipeline.features._py_hypot`), numpy's
+and numpy use, CPython's ``math.hypot`` (:func:`pipeline.exact.py_hypot`), numpy's
 binary search (:func:`_beams_between`) and division by zero, and the fused multiply-adds of
 OpenBLAS's ``ddot``/``dgemv`` for numpy's 2-vector products (:func:`_dot`, :func:`_row`);
 the one exception is a square that CPython computed with libm's ``pow`` (within an ulp of
@@ -50,7 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.features import Features, _div, _fma, _py_hypot
+from pipeline.exact import fma, py_div, py_hypot
+from pipeline.features import Features
 from pipeline.jit import kernel
 from twin.observation import Scan
 
@@ -164,14 +165,14 @@ def detect(scan: Scan, f: Features, params: DoorParams | None = None) -> Doorway
 def _dot(a0: float, a1: float, b0: float, b1: float) -> float:
     """``a @ b`` of two 2-vectors as numpy rounds it (OpenBLAS ``ddot``: one fused
     multiply-add onto the first product); also a 1-row ``(1, 2) @ (2,)``."""
-    return _fma(a1, b1, a0 * b0)
+    return fma(a1, b1, a0 * b0)
 
 
 @kernel
 def _row(a0: float, a1: float, x0: float, x1: float) -> float:
     """One row of ``A @ x`` for an ``(n, 2)`` matrix, ``n ≥ 2``, as numpy rounds it
     (OpenBLAS ``dgemv``: the second product, then a fused multiply-add of the first)."""
-    return _fma(a0, x0, a1 * x1)
+    return fma(a0, x0, a1 * x1)
 
 
 @kernel
@@ -292,7 +293,7 @@ def _jambs(
             if math.isfinite(t_line):
                 qx = ox + t_line * math.cos(ang[nb])
                 qy = oy + t_line * math.sin(ang[nb])
-                gap = _py_hypot(qx - ex, qy - ey)
+                gap = py_hypot(qx - ex, qy - ey)
                 if gap < 0.5:  # the edge lies between the last hit and the next ray
                     jpt[nj, 0], jpt[nj, 1] = 0.5 * (ex + qx), 0.5 * (ey + qy)
                     jvar[nj] = gap * gap / 12.0
@@ -319,7 +320,7 @@ def _clear(
     num = (ax - ox) * dy - (ay - oy) * dx
     through = 0
     for k in range(i0, i1):
-        t = _div(num, math.cos(ang[k]) * dy - math.sin(ang[k]) * dx)  # range to the door line
+        t = py_div(num, math.cos(ang[k]) * dy - math.sin(ang[k]) * dx)  # range to the door line
         rk = r[k]
         if rk < t - front_tol:  # nan and inf compare False: finite returns only
             return False
@@ -357,7 +358,7 @@ def _add(
         row[_JAMBS], row[_JAMBS + 1], row[_JAMBS + 2], row[_JAMBS + 3] = bx, by, ax, ay
     else:
         row[_JAMBS], row[_JAMBS + 1], row[_JAMBS + 2], row[_JAMBS + 3] = ax, ay, bx, by
-    tx, ty = _div(bx - ax, w), _div(by - ay, w)
+    tx, ty = py_div(bx - ax, w), py_div(by - ay, w)
     nx, ny = ty, -tx
     if _dot(nx, ny, mx - ox, my - oy) < 0:
         nx, ny = -nx, -ny
@@ -417,7 +418,7 @@ def _abutting(
     e = 1 if side == 1 else 0
     ux, uy = ends[i, e, 0] - ends[i, 1 - e, 0], ends[i, e, 1] - ends[i, 1 - e, 1]
     nu = _norm(ux, uy)
-    ux, uy = _div(ux, nu), _div(uy, nu)
+    ux, uy = py_div(ux, nu), py_div(uy, nu)
     nix, niy = math.cos(alpha[i]), math.sin(alpha[i])
     for j in range(rho.size):
         if j == i:
@@ -495,7 +496,7 @@ def _detect(
         for b in range(nj):
             if js[b] != -1 or jk[b] <= jk[a] or jl[b] == ia:
                 continue
-            gap = _py_hypot(jp[b, 0] - jp[a, 0], jp[b, 1] - jp[a, 1])
+            gap = py_hypot(jp[b, 0] - jp[a, 0], jp[b, 1] - jp[a, 1])
             if not (min_width <= gap <= max_width):
                 continue
             ib = jl[b]

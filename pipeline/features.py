@@ -44,7 +44,7 @@ of those small steps cost a call (≈1 µs) for a few flops: :func:`extract` too
 a scan, the four compiled calls it now makes (steps 1–2, per-beam arrays, 3, 4) ≈0.03 ms.
 The kernels give the same results, to the bit, as the numpy/Python code they replace
 (the same operations in the same order, with libm's ``cos``/``sin``/``atan2`` as numpy
-and ``math`` use; CPython's ``math.hypot`` in :func:`_py_hypot`, numpy's pairwise
+and ``math`` use; CPython's ``math.hypot`` (:func:`pipeline.exact.py_hypot`), numpy's pairwise
 summation of ``np.add.reduceat`` in :func:`_pairwise_sum`, and the fused multiply-adds
 of OpenBLAS's ``dgemm`` in :func:`_corner_cov`). Parameters reach the kernels as plain
 floats and ints; the first call in a fresh install compiles them (a few seconds, then
@@ -59,10 +59,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from llvmlite import ir
-from numba import types
-from numba.extending import intrinsic
 
+from pipeline.exact import fma, py_div, py_hypot
 from pipeline.jit import kernel
 from twin.observation import Scan
 
@@ -267,75 +265,6 @@ def extract(scan: Scan, params: FeatureParams = FeatureParams()) -> Features:
 # ---------------------------------------------------------------- scalar helpers (kernels)
 
 
-@kernel
-def _py_hypot(x: float, y: float) -> float:
-    """``math.hypot`` exactly as CPython 3.10+ computes it (``vector_norm`` of
-    Modules/mathmodule.c: lossless scaling, Dekker splitting, one differential
-    correction), which is not the C library's ``hypot`` that numba calls. The kernels use
-    it wherever the numpy implementation used Python's ``math.hypot`` so that every
-    threshold test gives the same answer."""
-    ax, ay = abs(x), abs(y)
-    if math.isinf(ax) or math.isinf(ay):
-        return math.inf
-    if math.isnan(ax) or math.isnan(ay):
-        return math.nan
-    mx = ax if ax > ay else ay
-    if mx == 0.0:
-        return mx
-    t27 = 134217729.0  # 2**27 + 1
-    csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
-    factor = 1.0
-    max_e = math.frexp(mx)[1]
-    if max_e < -1023:  # subnormal: CPython rescales by DBL_MIN (and recurses once)
-        factor = 2.2250738585072014e-308
-        ax, ay, mx = ax / factor, ay / factor, mx / factor
-        max_e = math.frexp(mx)[1]
-    scale = math.ldexp(1.0, -max_e)
-    for v in (ax, ay):
-        v *= scale
-        t = v * t27
-        hi = t - (t - v)
-        lo = v - hi
-        v = hi * hi
-        old = csum
-        csum += v
-        frac1 += (old - csum) + v
-        v = 2.0 * hi * lo
-        old = csum
-        csum += v
-        frac2 += (old - csum) + v
-        frac3 += lo * lo
-    h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
-    t = h * t27
-    hi = t - (t - h)
-    lo = h - hi
-    v = -hi * hi
-    old = csum
-    csum += v
-    frac1 += (old - csum) + v
-    v = -2.0 * hi * lo
-    old = csum
-    csum += v
-    frac2 += (old - csum) + v
-    v = -lo * lo
-    old = csum
-    csum += v
-    frac3 += (old - csum) + v
-    v = csum - 1.0 + (frac1 + frac2 + frac3)
-    return factor * ((h + v / (2.0 * h)) / scale)
-
-
-@kernel
-def _div(a: float, b: float) -> float:
-    """``a / b`` with numpy's semantics (±inf or nan for ``b == 0``): numba's scalar
-    division raises ``ZeroDivisionError`` instead."""
-    if b != 0.0:
-        return a / b
-    if a == 0.0 or math.isnan(a):
-        return math.nan
-    return math.copysign(math.inf, a) * math.copysign(1.0, b)
-
-
 # ---------------------------------------------------------------- step 1: clustering
 
 
@@ -385,7 +314,7 @@ def _breakpoints(
         dphi = abs(ang[i1] - ang[i0])
         brk = cnoret[i1] - cnoret[i0 + 1] > 0 or i1 - i0 - 1 > max_bridge or dphi >= lam
         if not brk:
-            dmax = _div(r[i0] * math.sin(dphi), math.sin(lam - dphi)) + d_add
+            dmax = py_div(r[i0] * math.sin(dphi), math.sin(lam - dphi)) + d_add
             dist = math.hypot(x[j] - x[j - 1], y[j] - y[j - 1])  # libm, as np.hypot
             brk = not (dist <= dmax)
         if brk:
@@ -476,7 +405,7 @@ def _split(
         x0, y0 = x[i], y[i]
         dx = x[j - 1] - x0
         dy = y[j - 1] - y0
-        nn = _py_hypot(dx, dy)
+        nn = py_hypot(dx, dy)
         k = i + 1
         dk = -1.0
         for q in range(i + 1, j - 1):
@@ -716,7 +645,7 @@ def _line_cov(
     w2 = buf[4, a] + _pairwise_sum(buf[4], a + 1, b)
     n = b - a
     det = n * s2 - s1 * s1
-    i00, i01, i11 = _div(s2, det), _div(s1, det), _div(n, det)
+    i00, i01, i11 = py_div(s2, det), py_div(s1, det), py_div(n, det)
     t00 = i00 * w0 - i01 * w1
     t01 = -i00 * w1 + i01 * w2
     t10 = i01 * w0 - i11 * w1
@@ -750,7 +679,7 @@ def _line_kernel(
         e1 = x[b - 1] * c_ + y[b - 1] * s_ - r_
         q0, q1 = x[a] - e0 * c_, y[a] - e0 * s_
         q2, q3 = x[b - 1] - e1 * c_, y[b - 1] - e1 * s_
-        if _py_hypot(q2 - q0, q3 - q1) < min_length:
+        if py_hypot(q2 - q0, q3 - q1) < min_length:
             continue
         rho[m] = r_
         alpha[m] = math.pi - (math.pi - a_) % (2.0 * math.pi)  # wrap(), as np.mod rounds
@@ -764,19 +693,6 @@ def _line_kernel(
 
 
 # ---------------------------------------------------------------- step 4: corners
-
-
-@intrinsic
-def _fma(typingctx, a, b, c):
-    """``a·b + c`` rounded once (LLVM's ``llvm.fma``; IEEE, not a fast-math contraction)."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        d = ir.DoubleType()
-        fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
-        return builder.call(fn, args)
-
-    return sig, codegen
 
 
 @kernel
@@ -796,13 +712,13 @@ def _corner_cov(
     for r in range(2):
         jr = J[r]
         # T = J C: columns 0, 1 from Σ1 (J entries 0, 1), columns 2, 3 from Σ2 (entries 2, 3)
-        t0 = _fma(jr[1], cov1[1, 0], jr[0] * cov1[0, 0])
-        t1 = _fma(jr[1], cov1[1, 1], jr[0] * cov1[0, 1])
-        t2 = _fma(jr[3], cov2[1, 0], jr[2] * cov2[0, 0])
-        t3 = _fma(jr[3], cov2[1, 1], jr[2] * cov2[0, 1])
+        t0 = fma(jr[1], cov1[1, 0], jr[0] * cov1[0, 0])
+        t1 = fma(jr[1], cov1[1, 1], jr[0] * cov1[0, 1])
+        t2 = fma(jr[3], cov2[1, 0], jr[2] * cov2[0, 0])
+        t3 = fma(jr[3], cov2[1, 1], jr[2] * cov2[0, 1])
         for q in range(2):
             jq = J[q]
-            out[r, q] = _fma(t3, jq[3], _fma(t2, jq[2], _fma(t1, jq[1], t0 * jq[0])))
+            out[r, q] = fma(t3, jq[3], fma(t2, jq[2], fma(t1, jq[1], t0 * jq[0])))
     off = 0.5 * (out[0, 1] + out[1, 0])
     out[0, 1] = out[1, 0] = off
 
@@ -823,18 +739,18 @@ def _corner_kernel(
     k = 0
     for i in range(m - 1):
         j = i + 1
-        if _py_hypot(ends[j, 0, 0] - ends[i, 1, 0], ends[j, 0, 1] - ends[i, 1, 1]) > max_gap:
+        if py_hypot(ends[j, 0, 0] - ends[i, 1, 0], ends[j, 0, 1] - ends[i, 1, 1]) > max_gap:
             continue
         c1, s1 = math.cos(alpha[i]), math.sin(alpha[i])
         c2, s2 = math.cos(alpha[j]), math.sin(alpha[j])
         det = c1 * s2 - s1 * c2  # sine of the angle between the normals
         if abs(det) < smin:
             continue
-        cx = _div(rho[i] * s2 - rho[j] * s1, det)
-        cy = _div(c1 * rho[j] - c2 * rho[i], det)
+        cx = py_div(rho[i] * s2 - rho[j] * s1, det)
+        cy = py_div(c1 * rho[j] - c2 * rho[i], det)
         if (
-            _py_hypot(cx - ends[i, 1, 0], cy - ends[i, 1, 1]) > max_dist
-            or _py_hypot(cx - ends[j, 0, 0], cy - ends[j, 0, 1]) > max_dist
+            py_hypot(cx - ends[i, 1, 0], cy - ends[i, 1, 1]) > max_dist
+            or py_hypot(cx - ends[j, 0, 0], cy - ends[j, 0, 1]) > max_dist
         ):
             continue
         tc1 = -s1 * cx + c1 * cy
