@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "pipeline.cli",
     "pipeline.cli_view",
     "pipeline.cli_validate",
+    "pipeline.cli_perceive",
 )
 
 
