@@ -10,9 +10,8 @@ from __future__ import annotations
 import statistics
 import time
 
-import mujoco
-
 from pipeline.loop import DT, DoorCrossing, LoopConfig
+from twin.bench import bare_physics_seconds
 from twin.scenario import load
 from twin.sim import Twin
 
@@ -33,12 +32,7 @@ def run(repeats: int = 3) -> dict:
         wall = time.perf_counter() - t0
         sim = tw.time
         tw.reset()
-        steps = tw._steps_per_period
-        t0 = time.perf_counter()
-        for _k in range(int(round(sim / DT))):
-            tw.data.ctrl[:] = (0.3, 0.0)
-            mujoco.mj_step(tw.model, tw.data, steps)
-        pwall = time.perf_counter() - t0
+        pwall = bare_physics_seconds(tw, int(round(sim / DT)), (0.3, 0.0))
         loop.append(sim / wall)
         phys.append(sim / pwall)
         ratio.append(pwall / wall)

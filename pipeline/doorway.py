@@ -52,7 +52,7 @@ import numpy as np
 
 from pipeline.exact import fma, py_div, py_hypot
 from pipeline.features import Features
-from pipeline.jit import kernel
+from pipeline.jit import as_f64, kernel
 from twin.observation import Scan
 
 
@@ -129,18 +129,13 @@ _MERGE_DIST = 0.3  # doorways whose midpoints are closer than this are one doorw
 _MID, _WIDTH, _COV, _JAMBS, _NORMAL, _NREC = 0, 2, 3, 7, 11, 13
 
 
-def _f64(a) -> np.ndarray:
-    """``a`` as a C-contiguous float64 array (one kernel signature; no copy if it is)."""
-    return np.ascontiguousarray(a, np.float64)
-
-
 def detect_all(scan: Scan, f: Features, params: DoorParams | None = None) -> list[Doorway]:
     """Every doorway in the scan, closest first (paper §II-B, Fig. 3)."""
     p = params or _DEFAULT_PARAMS
     rec, disp = _detect(
-        _f64(scan.ranges), _f64(scan.angles), float(f.origin[0]), float(f.origin[1]),
-        _f64(f.xy), np.ascontiguousarray(f.valid, np.bool_), _f64(f.rho), _f64(f.alpha),
-        _f64(f.line_cov), _f64(f.endpoints), np.ascontiguousarray(f.beams, np.int64),
+        as_f64(scan.ranges), as_f64(scan.angles), float(f.origin[0]), float(f.origin[1]),
+        as_f64(f.xy), np.ascontiguousarray(f.valid, np.bool_), as_f64(f.rho), as_f64(f.alpha),
+        as_f64(f.line_cov), as_f64(f.endpoints), np.ascontiguousarray(f.beams, np.int64),
         float(p.min_width), float(p.max_width), float(p.min_wall), float(p.min_wall_abutting),
         float(p.depth_min), int(p.min_through), float(p.front_tol), float(p.on_tol),
         float(p.reach), float(p.extent_tol), float(p.continue_dist),

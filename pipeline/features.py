@@ -61,7 +61,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.exact import fma, py_div, py_hypot
-from pipeline.jit import kernel
+from pipeline.jit import as_f64, kernel
 from twin.observation import Scan
 
 
@@ -163,8 +163,8 @@ def wrap(a: float | np.ndarray) -> float | np.ndarray:
 
 def _beams(scan: Scan) -> tuple[np.ndarray, np.ndarray]:
     """The scan's ranges and angles as contiguous float64 arrays (one kernel signature)."""
-    r = np.ascontiguousarray(scan.ranges, dtype=np.float64).reshape(-1)
-    ang = np.ascontiguousarray(scan.angles, dtype=np.float64).reshape(-1)
+    r = as_f64(scan.ranges).reshape(-1)
+    ang = as_f64(scan.angles).reshape(-1)
     return r, ang
 
 
@@ -202,9 +202,8 @@ def clusters(scan: Scan, params: FeatureParams = FeatureParams()) -> tuple[np.nd
 class _Sums:
     """Prefix sums of x, y, x², y², xy for O(1) TLS fits of any contiguous range."""
 
-    def __init__(self, x: np.ndarray, y: np.ndarray, z: np.ndarray | None = None) -> None:
-        self.z = _prefix_sums(np.ascontiguousarray(x, float), np.ascontiguousarray(y, float)) \
-            if z is None else z
+    def __init__(self, z: np.ndarray) -> None:
+        self.z = z  # (n+1, 5), from the segmentation kernel
 
     def fit(self, a: int, b: int) -> tuple[float, float]:
         """TLS line (ρ, α) of points ``a..b-1`` (ρ ≥ 0)."""
@@ -222,7 +221,7 @@ def segment_ranges(scan: Scan, params: FeatureParams = FeatureParams()):
     _, idx, starts, ends, x, y, z, sa, sb = _segment_kernel(r, ang, *_segment_args(scan, params))
     runs = list(zip(starts.tolist(), ends.tolist(), strict=True))
     segs = list(zip(sa.tolist(), sb.tolist(), strict=True))
-    return idx, x, y, runs, segs, (_Sums(x, y, z) if idx.size else None)
+    return idx, x, y, runs, segs, (_Sums(z) if idx.size else None)
 
 
 def extract(scan: Scan, params: FeatureParams = FeatureParams()) -> Features:

@@ -19,6 +19,7 @@ from contextlib import contextmanager
 from typing import TypeVar
 
 import numba
+import numpy as np
 
 F = TypeVar("F", bound=Callable)
 
@@ -26,6 +27,12 @@ F = TypeVar("F", bound=Callable)
 def kernel(fn: F) -> F:
     """Compile ``fn`` with ``numba.njit(cache=True)``."""
     return numba.njit(cache=True, nogil=True)(fn)
+
+
+def as_f64(a) -> np.ndarray:
+    """``a`` as a contiguous float64 array, the layout the kernels are compiled for (no
+    copy when it already is one)."""
+    return np.ascontiguousarray(a, np.float64)
 
 
 def _kernels(*modules) -> list:

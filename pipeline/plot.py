@@ -24,7 +24,8 @@ def _to_world(frame: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return frame[:2] + pts @ np.array([[c, s], [-s, c]])
 
 
-def _ellipse(mean: np.ndarray, cov: np.ndarray, k: float = 2.0, n: int = 60) -> np.ndarray:
+def ellipse(mean: np.ndarray, cov: np.ndarray, k: float = 2.0, n: int = 60) -> np.ndarray:
+    """(n, 2) outline of the k-σ ellipse of a 2-D Gaussian (mean, cov)."""
     vals, vecs = np.linalg.eigh(0.5 * (cov + cov.T))
     a = np.linspace(0, 2 * np.pi, n)
     circle = np.column_stack((np.cos(a), np.sin(a))) * (k * np.sqrt(np.maximum(vals, 0)))
@@ -84,7 +85,7 @@ def plot_run(result, path: str | Path) -> Path:
         c, s = math.cos(frame[2]), math.sin(frame[2])
         R = np.array([[c, -s], [s, c]])
         dw = _to_world(frame, door)[0]
-        ell = _ellipse(dw, R @ np.asarray(loc.door_cov, float) @ R.T)
+        ell = ellipse(dw, R @ np.asarray(loc.door_cov, float) @ R.T)
         ax.plot(ell[:, 0], ell[:, 1], color="tab:purple", lw=1.5, zorder=7)
         ax.plot(*dw, "*", color="tab:purple", ms=12, zorder=7,
                 label="doorway (2σ)")

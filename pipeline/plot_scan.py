@@ -12,7 +12,7 @@ import numpy as np
 
 from pipeline.doorway import Doorway
 from pipeline.features import Features
-from pipeline.plot import _ellipse
+from pipeline.plot import ellipse
 from twin.atomic import atomic_write
 from twin.observation import Scan
 
@@ -45,7 +45,7 @@ def plot_scan(scan: Scan, f: Features, doors: Sequence[Doorway], path: str | Pat
         ax.plot(j[:, 0], j[:, 1], "-", color="tab:red", lw=3,
                 label="doorway" if k == 0 else None)
         ax.plot(*m, "*", color="tab:red", ms=12)
-        e = _ellipse(m, d.covariance)
+        e = ellipse(m, d.covariance)
         ax.plot(e[:, 0], e[:, 1], "-", color="tab:red", lw=1)
         ax.annotate(f"{d.disposition} {d.width:.2f} m", m, textcoords="offset points",
                     xytext=(6, 6), color="tab:red", fontsize=9)

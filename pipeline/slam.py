@@ -73,7 +73,7 @@ from scipy.stats import chi2
 
 from pipeline.doorway import Doorway
 from pipeline.features import Features
-from pipeline.jit import kernel
+from pipeline.jit import as_f64, kernel
 from twin.dynamics import THETA_55KG
 
 LINE, CORNER = 0, 1
@@ -538,9 +538,6 @@ def _scan(x: np.ndarray, P: np.ndarray, n: int, kinds: np.ndarray, rho: np.ndarr
 
 
 # ====================================================================== the filter
-def _f64(a) -> np.ndarray:
-    return np.ascontiguousarray(a, np.float64)
-
 
 class Slam:
     """Sequential EKF SLAM of pose, doorway, lines and corners (paper §II-D)."""
@@ -559,7 +556,6 @@ class Slam:
         self._P = np.zeros((cap, cap))
         self._kinds = np.zeros(self.p.capacity, np.int64)
         self._n = 0
-        self._types: list[int] = []
         self._intervals: list[list[list[float]]] = []  # per feature (lines only used)
         self._no_door = (np.zeros(2), np.zeros((2, 2)))
         self._nu: tuple[float, float] | None = None  # the command model's (u, ω)
@@ -598,29 +594,40 @@ class Slam:
         return self._P[3:5, 3:5].copy()
 
     @property
+    def kinds(self) -> np.ndarray:
+        """(m,) kind (``LINE`` or ``CORNER``) of each map feature, in order of detection."""
+        return self._kinds[: (self._n - 5) // 2].copy()
+
+    def _slots(self, kind: int) -> np.ndarray:
+        return 5 + 2 * np.flatnonzero(self.kinds == kind)
+
+    @property
     def lines(self) -> np.ndarray:
         """(k, 2) lines (r, α) of the map, in order of detection."""
-        idx = [5 + 2 * i for i, t in enumerate(self._types) if t == LINE]
-        return np.array([self._x[i : i + 2] for i in idx]).reshape(-1, 2)
+        k = self._slots(LINE)
+        return np.column_stack((self._x[k], self._x[k + 1])).reshape(-1, 2)
 
     @property
     def corners(self) -> np.ndarray:
         """(k, 2) corners (x, y) of the map, in order of detection."""
-        idx = [5 + 2 * i for i, t in enumerate(self._types) if t == CORNER]
-        return np.array([self._x[i : i + 2] for i in idx]).reshape(-1, 2)
+        k = self._slots(CORNER)
+        return np.column_stack((self._x[k], self._x[k + 1])).reshape(-1, 2)
+
+    @property
+    def corner_covs(self) -> list[np.ndarray]:
+        """The 2×2 covariance of each corner of :attr:`corners`."""
+        return [self._P[k : k + 2, k : k + 2].copy() for k in self._slots(CORNER).tolist()]
 
     @property
     def segments(self) -> list[np.ndarray]:
         """Secondary map: for each line (same order as :attr:`lines`) its finite wall
         pieces, an array (k, 2, 2) of endpoints in the SLAM frame."""
         out = []
-        for i, t in enumerate(self._types):
-            if t != LINE:
-                continue
-            r, a = self._x[5 + 2 * i : 7 + 2 * i]
+        for k in self._slots(LINE).tolist():
+            r, a = self._x[k : k + 2]
             nrm = np.array([math.cos(a), math.sin(a)])
             tan = np.array([-nrm[1], nrm[0]])
-            iv = np.array(self._intervals[i]).reshape(-1, 2)
+            iv = np.array(self._intervals[(k - 5) // 2]).reshape(-1, 2)
             out.append(r * nrm + iv[..., None] * tan)
         return out
 
@@ -648,7 +655,6 @@ class Slam:
         self._x[:] = 0.0
         self._P[:] = 0.0
         self._nu = None
-        self._types = []
         self._intervals = []
         self._x[3:5] = doorway.midpoint
         self._P[3:5, 3:5] = doorway.covariance + self.p.door_floor**2 * np.eye(2)
@@ -706,18 +712,17 @@ class Slam:
         """Run :func:`_scan` on the buffers, then the bookkeeping of new features and the
         secondary map."""
         self._grow(2 * (f.rho.size + f.corners.shape[0]))
-        dz, dc = self._no_door if doorway is None else (_f64(doorway.midpoint),
-                                                        _f64(doorway.covariance))
+        dz, dc = self._no_door if doorway is None else (as_f64(doorway.midpoint),
+                                                        as_f64(doorway.covariance))
         n, mk, act, slot, iv = _scan(
-            self._x, self._P, self._n, self._kinds, _f64(f.rho), _f64(f.alpha),
-            _f64(f.line_cov), _f64(f.endpoints), _f64(f.corners), _f64(f.corner_cov),
+            self._x, self._P, self._n, self._kinds, as_f64(f.rho), as_f64(f.alpha),
+            as_f64(f.line_cov), as_f64(f.endpoints), as_f64(f.corners), as_f64(f.corner_cov),
             np.ascontiguousarray(f.corner_lines, np.int64), dz, dc, doorway is not None,
             self._c, init_only)
         self._n = n
         for kind, a, k, (s0, s1) in zip(mk.tolist(), act.tolist(), slot.tolist(),
                                         iv.tolist(), strict=True):
             if a == 2:
-                self._types.append(kind)
                 self._intervals.append([])
             if a and kind == LINE:
                 self._extend(k, s0, s1)

@@ -157,19 +157,7 @@ def ellipses(means: np.ndarray, covs: np.ndarray, k: float = 2.0) -> np.ndarray:
 
 def _corner_covs(loc) -> list[np.ndarray]:
     """2×2 covariances of the SLAM map's corners, where the localizer exposes them."""
-    covs = getattr(loc, "corner_covs", None)
-    if covs is not None:
-        return [np.asarray(c, float) for c in covs]
-    types, P = getattr(loc, "_types", None), getattr(loc, "P", None)
-    if types is None or P is None:
-        return []
-    lines = getattr(loc, "lines", np.zeros((0, 2)))
-    kinds = sorted(set(types))
-    if len(kinds) < 2 and len(lines):
-        return []
-    line_kind = next((t for t in kinds if sum(x == t for x in types) == len(lines)), None)
-    return [P[5 + 2 * i: 7 + 2 * i, 5 + 2 * i: 7 + 2 * i].copy()
-            for i, t in enumerate(types) if t != line_kind]
+    return [np.asarray(c, float) for c in getattr(loc, "corner_covs", ())]
 
 
 def slam_raw(loc) -> dict:

@@ -195,3 +195,23 @@ def test_in_the_loop_with_a_person_the_filter_stays_consistent():
     for seed in (0, 1):
         m = run_scenario(load("door-person"), seed=seed).metrics
         assert m.crossed and m.nees_mean < 5.0, (seed, m.nees_mean)
+
+
+def test_map_views_follow_the_feature_kinds():
+    """lines, corners, corner_covs and segments read the state slots of their kind."""
+    from pipeline.slam import CORNER, LINE
+
+    slam = Slam()
+    sc = cast(room(), np.array([2.0, 1.0, np.pi / 2]), mount=MOUNT)
+    f = extract(sc)
+    slam.start(f, detect(sc, f))
+    kinds = slam.kinds
+    assert kinds.size == (slam.n - 5) // 2 and set(kinds.tolist()) == {LINE, CORNER}
+    slots = 5 + 2 * np.arange(kinds.size)
+    assert np.array_equal(slam.lines, slam.x[np.stack((slots, slots + 1), 1)[kinds == LINE]])
+    assert np.array_equal(slam.corners, slam.x[np.stack((slots, slots + 1), 1)[kinds == CORNER]])
+    covs = slam.corner_covs
+    assert len(covs) == len(slam.corners) == int(np.sum(kinds == CORNER))
+    for k, c in zip(slots[kinds == CORNER], covs, strict=True):
+        assert np.array_equal(c, slam.P[k:k + 2, k:k + 2])
+    assert len(slam.segments) == len(slam.lines)

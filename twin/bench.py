@@ -21,21 +21,27 @@ from twin.sim import CONTROL_PERIOD, Twin
 CIRCLE = (0.24, -0.3)  # u_ref, ω_ref: a 0.8 m circle
 
 
+def bare_physics_seconds(tw: Twin, periods: int, ctrl: tuple[float, float]) -> float:
+    """Wall seconds of ``periods`` control periods of ``mj_step`` alone on the twin's
+    model, ``ctrl`` held: the baseline the twin and the closed loop are measured against."""
+    m, d, steps = tw.model, tw.data, tw._steps_per_period
+    t0 = time.perf_counter()
+    for _k in range(periods):
+        d.ctrl[:] = ctrl
+        mujoco.mj_step(m, d, steps)
+    return time.perf_counter() - t0
+
+
 def run(block_seconds: float = 5.0, blocks: int = 12) -> dict:
     """``twin_rtf``, ``physics_rtf`` and ``twin_over_physics`` (medians of paired blocks)."""
     sc = load("door-middle")
     tw = Twin(sc.with_(start=np.array([2.0, 2.5, np.pi / 2])), seed=0)
     periods = int(round(block_seconds / CONTROL_PERIOD))
-    steps = tw._steps_per_period
     twin_rtf, phys_rtf, ratio = [], [], []
     tw.reset(0)
     for _ in range(blocks):
         saved = (tw.data.qpos.copy(), tw.data.qvel.copy(), tw.data.time)
-        t0 = time.perf_counter()
-        for _k in range(periods):  # bare physics: same model, same commands
-            tw.data.ctrl[:] = CIRCLE
-            mujoco.mj_step(tw.model, tw.data, steps)
-        phys = time.perf_counter() - t0
+        phys = bare_physics_seconds(tw, periods, CIRCLE)  # same model, same commands
         tw.data.qpos[:], tw.data.qvel[:], tw.data.time = saved
         mujoco.mj_forward(tw.model, tw.data)
         t0 = time.perf_counter()

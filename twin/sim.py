@@ -97,8 +97,12 @@ class Twin:
         # chair against obstacle
         self._geom_code = np.where(self._is_chair_geom, 1, 0).astype(np.int8)
         self._geom_code[self._obstacles] = 2
-        self._static_boxes: tuple[np.ndarray, np.ndarray] | None = None
-        self._moving = np.zeros(0, int)  # indices into _obstacles of moving (mocap) geoms
+        self._boxes_cache: tuple[np.ndarray, np.ndarray] | None = None
+        # obstacles that move (people, mocap bodies): indices into _obstacles, and the
+        # half size of their boxes (bounding sphere + footprint radius + 0.5 m)
+        self._moving = np.flatnonzero(m.body_mocapid[m.geom_bodyid[self._obstacles]] >= 0)
+        self._moving_half = (m.geom_rbound[self._obstacles[self._moving]]
+                             + m.geom_rbound[self._footprint] + 0.5)[:, None]
         self._person_mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p)]
                               for p in scene.people]
         nz = scenario.noise
@@ -279,18 +283,14 @@ class Twin:
     def _obstacle_boxes(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """World (x, y) bounds of each obstacle, grown by the footprint radius + 0.5 m;
         computed once, and each period again for the obstacles that move (people)."""
-        if self._static_boxes is None:
-            self._moving = np.flatnonzero(
-                self.model.body_mocapid[self.model.geom_bodyid[self._obstacles]] >= 0)
-            self._static_boxes = self._boxes(d, self._obstacles)
+        if self._boxes_cache is None:
+            self._boxes_cache = self._boxes(d, self._obstacles)
         elif self._moving.size:  # people: their bounding spheres' boxes (cheap, safe)
-            lo, hi = self._static_boxes
-            g = self._obstacles[self._moving]
-            r = (self.model.geom_rbound[g] + self.model.geom_rbound[self._footprint]
-                 + 0.5)[:, None]
-            lo[self._moving] = d.geom_xpos[g, :2] - r
-            hi[self._moving] = d.geom_xpos[g, :2] + r
-        return self._static_boxes
+            lo, hi = self._boxes_cache
+            centre = d.geom_xpos[self._obstacles[self._moving], :2]
+            lo[self._moving] = centre - self._moving_half
+            hi[self._moving] = centre + self._moving_half
+        return self._boxes_cache
 
     def _boxes(self, d: mujoco.MjData, geoms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         m = self.model
