@@ -17,11 +17,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from identification import least_squares, output_error
-from identification.logs import Experiment, Segment, read_logs, split_holdout
-from identification.model import SUBSTEPS, percentage_fit, simulate
-from twin.errors import InputError
+from wheelchair_twin.identification import least_squares, output_error
+from wheelchair_twin.identification.logs import Experiment, Segment, read_logs, split_holdout
+from wheelchair_twin.identification.model import SUBSTEPS, percentage_fit, simulate
+from wheelchair_twin.twin.errors import InputError
 
 METHODS = ("casadi", "ls")
 #: Fewest samples left for estimation after the hold-out split.
@@ -192,7 +191,7 @@ def identify(paths: Sequence[str | os.PathLike[str]], method: str = "casadi", *,
     fit, held = split_holdout(experiments, holdout)
     source = str(paths[0]) if len(paths) == 1 else ", ".join(map(str, paths))
     if window is None:
-        from identification.logs import recorded_encoder_window
+        from wheelchair_twin.identification.logs import recorded_encoder_window
 
         found = {recorded_encoder_window(p) for p in paths} - {None}
         window = found.pop() if len(found) == 1 else 0.0

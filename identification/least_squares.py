@@ -30,9 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import savgol_filter
 from scipy.stats import t as student_t
-
-from identification.logs import Segment
-from twin.dynamics import regressor
+from wheelchair_twin.identification.logs import Segment
+from wheelchair_twin.twin.dynamics import regressor
 
 SG_WINDOW = 9
 SG_ORDER = 3

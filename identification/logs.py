@@ -32,8 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from twin.errors import InputError
+from wheelchair_twin.twin.errors import InputError
 
 REQUIRED_COLUMNS = ("t", "u_ref", "w_ref", "u", "w")
 CMD_TYPES = ("geometry_msgs/msg/Twist", "geometry_msgs/Twist",
@@ -333,7 +332,7 @@ def recorded_encoder_window(path: str | os.PathLike[str]) -> float | None:
     record ``wheelchair_twin`` with key ``encoder_window``. Logs from the twin carry it;
     a real chair's usually do not (``None``).
     """
-    from twin.logs import ENCODER_WINDOW_COLUMN, METADATA_NAME
+    from wheelchair_twin.twin.logs import ENCODER_WINDOW_COLUMN, METADATA_NAME
 
     p = Path(path)
     try:

@@ -33,9 +33,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 from scipy.stats import t as student_t
-
-from identification.logs import Segment
-from identification.model import SUBSTEPS, interval_function, interval_jacobians, simulate
+from wheelchair_twin.identification.logs import Segment
+from wheelchair_twin.identification.model import (
+    SUBSTEPS,
+    interval_function,
+    interval_jacobians,
+    simulate,
+)
 
 #: Lower bound on θ1, θ2, θ4, θ6 (the physical bounds θ > 0).
 EPS = 1e-4

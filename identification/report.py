@@ -17,9 +17,8 @@ import os
 from pathlib import Path
 
 import numpy as np
-
-from identification.api import IdentificationResult
-from twin.atomic import atomic_write_bytes, atomic_write_text
+from wheelchair_twin.identification.api import IdentificationResult
+from wheelchair_twin.twin.atomic import atomic_write_bytes, atomic_write_text
 
 NAMES = ("θ1", "θ2", "θ3", "θ4", "θ5", "θ6")
 

@@ -19,9 +19,8 @@ from __future__ import annotations
 import os
 
 import numpy as np
-
-from identification.logs import Segment
-from identification.model import simulate
+from wheelchair_twin.identification.logs import Segment
+from wheelchair_twin.identification.model import simulate
 
 U_MAX = 1.2
 W_MAX = 1.0
@@ -83,8 +82,8 @@ def simulated_log(theta: np.ndarray, duration: float = 300.0, dt: float = 0.1,
 
 def write_log(path: str | os.PathLike[str], seg: Segment, window: float = 0.01) -> None:
     """Write a segment as a CSV or MCAP log with :class:`twin.logs.LogWriter`."""
-    from twin.logs import LogWriter
-    from twin.observation import Encoders
+    from wheelchair_twin.twin.logs import LogWriter
+    from wheelchair_twin.twin.observation import Encoders
 
     ticks = np.zeros(2, np.int64)
     with LogWriter(path) as log:

@@ -90,8 +90,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
-
-from twin.dynamics import THETA_55KG
+from wheelchair_twin.twin.dynamics import THETA_55KG
 
 
 def _diag(*values: float) -> np.ndarray:
@@ -137,7 +136,7 @@ class Gains:
             in indoor use (EN 12184 class A/B chairs: ≤ 6 km/h ≈ 1.67 m/s).
         w_max: |ω_ref| limit (rad/s).
         du_max, dw_max: limits of the commanded accelerations (m/s², rad/s²); safety clips
-            above the comfort targets of ``pipeline.trajectory.Limits``.
+            above the comfort targets of ``pipeline.planning.trajectory.Limits``.
         switching: update Con by the switching logic (False: Con stays as set).
         accel_source: "command" or "difference", how ν̇ in T is obtained (module doc).
         accel_tau: low-pass time constant of the "difference" estimate (s).

@@ -23,26 +23,23 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             tracking reset it (a chair stuck against a wall alternates track and wait);
 ``done``    the trajectory ended behind the doorway and the chair stopped.
 
-:func:`run_scenario` runs a pipeline against a :class:`twin.sim.Twin`, records what both
-sides did, and judges the run with :mod:`pipeline.metrics` (which alone reads the truth).
+:func:`wheelchair_twin.pipeline.evaluation.run.run_scenario` runs it against the twin and
+judges the run.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from pipeline.control import AdaptiveController, Gains, Reference
-from pipeline.doorway import DoorParams, Doorway, detect
-from pipeline.features import FeatureParams, Features, extract
-from pipeline.localization import OdometryLocalizer
-from pipeline.metrics import Metrics, Sample, compute
-from pipeline.planner import FrontierPlanner, Path, PlannerParams
-from pipeline.trajectory import DesiredState, Limits, build_trajectory
-from twin.observation import Observation, Scan
+from wheelchair_twin.pipeline.control import AdaptiveController, Gains, Reference
+from wheelchair_twin.pipeline.perception.doorway import DoorParams, Doorway, detect
+from wheelchair_twin.pipeline.perception.features import FeatureParams, Features, extract
+from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
+from wheelchair_twin.pipeline.planning.trajectory import DesiredState, Limits, build_trajectory
+from wheelchair_twin.pipeline.slam.odometry import OdometryLocalizer
+from wheelchair_twin.twin.observation import Observation, Scan
 
 DT = 0.1
 
@@ -123,7 +120,7 @@ class DoorCrossing:
     def _make_localizer(self):
         if self.config.localization == "odometry":
             return OdometryLocalizer()
-        from pipeline.slam import Slam, SlamParams
+        from wheelchair_twin.pipeline.slam.ekf import Slam, SlamParams
 
         return Slam(SlamParams(odometry=self.config.slam_odometry))
 
@@ -242,7 +239,7 @@ class DoorCrossing:
         if moving:
             start = self.path.trajectory.state(t)
         elif self._measured[0] > 0.05:  # after a stop: as the chair moves now
-            from pipeline.control import J_matrix
+            from wheelchair_twin.pipeline.control import J_matrix
 
             start = DesiredState(t, pose_h[:2].copy(), J_matrix(pose_h[2], self.chair.control_point)
                                  @ np.array(self._measured), np.zeros(2))
@@ -391,71 +388,3 @@ class DoorCrossing:
     def _command(self, u_ref: float, w_ref: float) -> tuple[float, float]:
         self._last_cmd = (float(u_ref), float(w_ref))
         return self._last_cmd
-
-
-@dataclass
-class RunResult:
-    """A judged run: metrics, the recorded samples and what the pipeline believed."""
-
-    metrics: Metrics
-    samples: list[Sample]
-    snapshots: list[Snapshot]
-    pipeline: DoorCrossing
-    frame: np.ndarray | None  # true axle pose at door detection (the SLAM frame)
-    scenario: object
-    walls: list[np.ndarray]  # true obstacle outlines (world), for plots
-
-
-def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None = None,
-                 chair_override=None, log=None, progress: Callable[[float], None] | None = None,
-                 on_step: Callable | None = None, settle: float = 1.0) -> RunResult:
-    """Run the pipeline against the twin until it is done or the time limit passes.
-
-    Args:
-        scenario: a :class:`twin.scenario.Scenario`.
-        seed: the twin's noise seed (default: the scenario's).
-        config: pipeline settings.
-        log: a :class:`twin.logs.LogWriter` to log commands, encoders, scans, truth.
-        progress: called with the fraction of the time limit done.
-        on_step: called as ``on_step(twin, pipeline, sample)`` after every period
-            (the meshcat view and the recorder hook in here).
-        settle: seconds to keep simulating (commands 0) after the pipeline is done.
-    """
-    from twin.sim import Twin
-
-    tw = Twin(scenario, seed=seed)
-    pipe = DoorCrossing(tw.chair, config)
-    obs = tw.reset()
-    samples: list[Sample] = []
-    snaps: list[Snapshot] = []
-    frame = None
-    done_at = None
-    limit = scenario.time_limit
-    while tw.time < limit - 1e-9:
-        u_ref, w_ref = pipe.step(obs)
-        truth = tw.truth()
-        if frame is None and pipe.detected_at is not None:
-            frame = truth.axle.copy()
-        snap = pipe.snapshot(obs.t)
-        sample = Sample(truth.t, truth.axle, truth.h, truth.u, truth.w, truth.contacts,
-                        truth.clearance, pipe.phase, u_ref, w_ref, snap.pose, snap.pose_cov,
-                        snap.h_d, snap.mode, truth.person)
-        samples.append(sample)
-        snaps.append(snap)
-        if log is not None:
-            log.write(obs.t, u_ref, w_ref, obs.encoders, obs.scan, truth)
-        if on_step is not None:
-            on_step(tw, pipe, sample)
-        if progress is not None and len(samples) % 10 == 0:
-            progress(tw.time / limit)
-        if pipe.phase == "done":
-            done_at = done_at if done_at is not None else tw.time
-            if tw.time - done_at >= settle:
-                break
-        obs = tw.step(u_ref, w_ref)
-    result = pipe.result if pipe.result != "running" else "timeout"
-    metrics = compute(samples, scenario.door, tw.chair, result=result,
-                      theta_hat=pipe.controller.theta_hat, frame=frame, dt=DT)
-    if progress is not None:
-        progress(1.0)
-    return RunResult(metrics, samples, snaps, pipe, frame, scenario, tw.obstacle_outlines())

@@ -20,8 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 from scipy.optimize import least_squares
-
-from twin.chair import (
+from wheelchair_twin.twin.chair import (
     ChairParameters,
     MassProperties,
     chair_mjcf,

@@ -275,7 +275,7 @@ def chair_mjcf(p: ChairParameters = ChairParameters(), name: str = "wheelchair")
 
 def write_chair_xml(p: ChairParameters, path: str | Path) -> None:
     """Write the chair MJCF atomically."""
-    from twin.atomic import atomic_write_text
+    from wheelchair_twin.twin.atomic import atomic_write_text
 
     atomic_write_text(path, chair_mjcf(p))
 
@@ -333,7 +333,7 @@ def theta_of_parameters(p: ChairParameters) -> np.ndarray:
 
 def main() -> None:  # pragma: no cover - maintenance entry point
     """Regenerate ``models/wheelchair/wheelchair.xml`` from the default constants."""
-    import models
+    from wheelchair_twin import models
 
     write_chair_xml(ChairParameters(), models.path("wheelchair", "wheelchair.xml"))
 

@@ -3,7 +3,7 @@
 Every file a user hands over (log, scenario, MJCF, gains) is validated on load. A problem
 raises :class:`InputError` naming the file, the field (or line, or topic) and what was
 expected. The CLI turns it into ``error: FILE: FIELD: message`` on stderr and exit code 2,
-with no traceback (see ``twin.cli``).
+with no traceback (see ``pipeline.cli.main``).
 """
 
 from __future__ import annotations

@@ -17,10 +17,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-
-from twin.logs import ENCODER_WINDOW_COLUMN, TRUTH_COLUMNS, LogWriter
-from twin.scenario import Scenario
-from twin.sim import CHUNK_STEPS, CONTROL_PERIOD, Twin
+from wheelchair_twin.twin.logs import ENCODER_WINDOW_COLUMN, TRUTH_COLUMNS, LogWriter
+from wheelchair_twin.twin.scenario import Scenario
+from wheelchair_twin.twin.sim import CHUNK_STEPS, CONTROL_PERIOD, Twin
 
 U_RANGE = (-0.3, 1.2)
 W_LIMIT = 1.0

@@ -33,10 +33,9 @@ from pathlib import Path
 from types import TracebackType
 
 import numpy as np
-
-from twin.atomic import atomic_write
-from twin.errors import InputError
-from twin.observation import Encoders, GroundTruth, Scan
+from wheelchair_twin.twin.atomic import atomic_write
+from wheelchair_twin.twin.errors import InputError
+from wheelchair_twin.twin.observation import Encoders, GroundTruth, Scan
 
 BASE_COLUMNS = ("t", "u_ref", "w_ref", "u", "w")
 #: Extra CSV columns that :meth:`LogWriter.write` fills from the ground truth.

@@ -13,7 +13,7 @@ There is one node per (group, body); its transform is the body's world pose
 (``data.xpos``, ``data.xquat``) and the geoms below it keep their fixed pose in the body.
 Only the nodes of bodies that can move (a joint on the way to the world, or mocap) are
 updated each control step. This is the only module of the view that imports mujoco; the
-pipeline side (:mod:`pipeline.view`) gets plain arrays from it.
+pipeline side (:mod:`pipeline.view.meshcat`) gets plain arrays from it.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ with warnings.catch_warnings():  # meshcat imports zmq.eventloop.ioloop (depreca
     warnings.simplefilter("ignore", DeprecationWarning)
     import meshcat.geometry as mg
 
-from twin.scene import CHAIR_PREFIX
+from wheelchair_twin.twin.scene import CHAIR_PREFIX
 
 GROUP_NAMES = {0: "walls", 1: "people", 2: "floor", 3: "chair"}
 PLANE_EXTENT = 50.0  # m: half size drawn for an infinite MuJoCo plane

@@ -19,9 +19,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-
-import models
-from twin.errors import InputError, read_toml
+from wheelchair_twin import models
+from wheelchair_twin.twin.errors import InputError, read_toml
 
 DISPOSITIONS = ("left", "middle", "right")
 

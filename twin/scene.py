@@ -12,10 +12,9 @@ from pathlib import Path
 
 import numpy as np
 from dm_control import mjcf
-
-from twin.chair import ChairParameters, chair_mjcf
-from twin.errors import InputError
-from twin.scenario import Box, RoomSpec, Scenario
+from wheelchair_twin.twin.chair import ChairParameters, chair_mjcf
+from wheelchair_twin.twin.errors import InputError
+from wheelchair_twin.twin.scenario import Box, RoomSpec, Scenario
 
 CHAIR_PREFIX = "wheelchair/"
 WALL_RGBA = (0.86, 0.84, 0.78, 1.0)

@@ -24,11 +24,10 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-
-from twin.errors import InputError
-from twin.observation import Encoders, GroundTruth, Observation, Scan
-from twin.scenario import Scenario
-from twin.scene import CHAIR_PREFIX, build
+from wheelchair_twin.twin.errors import InputError
+from wheelchair_twin.twin.observation import Encoders, GroundTruth, Observation, Scan
+from wheelchair_twin.twin.scenario import Scenario
+from wheelchair_twin.twin.scene import CHAIR_PREFIX, build
 
 CONTROL_PERIOD = 0.1  # s (paper §III)
 CHUNK_STEPS = 10

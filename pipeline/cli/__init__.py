@@ -1,0 +1,1 @@
+"""The ``wheelchair-twin`` command line: one module per subcommand, wired by :mod:`.main`."""

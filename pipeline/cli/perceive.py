@@ -1,0 +1,90 @@
+"""``wheelchair-twin perceive LOG``: lines, corners and doorways of every scan of a real
+laser log (CARMEN ``FLASER`` lines, e.g. the Intel lab and ACES logs), with counts and
+timings, and pictures of the scans in which doorways were found (paper §II-B)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import Counter
+from pathlib import Path
+
+from wheelchair_twin.twin.errors import InputError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("perceive", help="lines, corners and doorways of a CARMEN laser log",
+                       description=__doc__)
+    p.add_argument("log", help="CARMEN log (.log or .log.gz) with FLASER lines")
+    p.add_argument("--plot", metavar="DIR", help="draw scans with doorways (PNG) into DIR")
+    p.add_argument("--max-plots", type=int, default=6, metavar="N",
+                   help="at most N pictures, spread over the log (default 6)")
+    p.add_argument("--json", metavar="OUT", help="the counts and timings as JSON")
+    p.add_argument("--twin-params", action="store_true",
+                   help="the twin's extraction settings (default: those for SICK logs)")
+    p.set_defaults(func=cmd_perceive)
+
+
+def cmd_perceive(args: argparse.Namespace) -> int:
+    from wheelchair_twin.pipeline.perception.carmen import REAL_PARAMS, read_scans
+    from wheelchair_twin.pipeline.perception.doorway import detect_all
+    from wheelchair_twin.pipeline.perception.features import FeatureParams, extract
+    from wheelchair_twin.pipeline.warmup import warm_up
+    from wheelchair_twin.twin.atomic import atomic_write_text
+
+    path = Path(args.log)
+    if not path.is_file():
+        raise InputError(path, "LOG", "no such file")
+    if args.max_plots < 0:
+        raise InputError("<argument>", "--max-plots", "must not be negative")
+    if args.json and Path(args.json).suffix.lower() != ".json":
+        raise InputError(args.json, "--json", "use a .json file name")
+    scans = read_scans(path)
+    if not scans:
+        raise InputError(path, "FLASER", "no laser scans in the file")
+    params = FeatureParams() if args.twin_params else REAL_PARAMS
+    warm_up()
+    lines = corners = 0
+    kinds: Counter[str] = Counter()
+    with_doors = []
+    t_extract = t_detect = 0.0
+    for i, s in enumerate(scans):
+        t0 = time.perf_counter()
+        f = extract(s, params)
+        t1 = time.perf_counter()
+        doors = detect_all(s, f)
+        t_detect += time.perf_counter() - t1
+        t_extract += t1 - t0
+        lines += f.n_lines
+        corners += f.n_corners
+        kinds.update(d.disposition for d in doors)
+        if doors:
+            with_doors.append((i, f, doors))
+    n = len(scans)
+    doc = {
+        "log": str(path), "scans": n, "beams": int(scans[0].ranges.size),
+        "lines_per_scan": lines / n, "corners_per_scan": corners / n,
+        "doors": sum(kinds.values()), "scans_with_doors": len(with_doors),
+        "doors_by_disposition": dict(sorted(kinds.items())),
+        "extract_ms_per_scan": 1e3 * t_extract / n, "detect_ms_per_scan": 1e3 * t_detect / n,
+    }
+    print(f"{path.name}: {n} scans of {doc['beams']} beams")
+    print(f"  lines    {doc['lines_per_scan']:.1f} a scan, corners {doc['corners_per_scan']:.1f}")
+    by = ", ".join(f"{k} {v}" for k, v in doc["doors_by_disposition"].items()) or "none"
+    print(f"  doorways {doc['doors']} in {len(with_doors)} scans ({by})")
+    print(f"  time     extraction {doc['extract_ms_per_scan']:.3f} ms, doorways "
+          f"{doc['detect_ms_per_scan']:.3f} ms a scan")
+    if args.plot and with_doors and args.max_plots:
+        from wheelchair_twin.pipeline.view.plot_scan import plot_scan
+
+        k = min(args.max_plots, len(with_doors))
+        picks = [with_doors[round(j * (len(with_doors) - 1) / max(k - 1, 1))] for j in range(k)]
+        out = Path(args.plot)
+        for i, f, doors in picks:
+            plot_scan(scans[i], f, doors, out / f"scan-{i:05d}.png",
+                      title=f"{path.name}, scan {i}: {len(doors)} doorway(s)")
+        print(f"  pictures {k} in {out}/")
+    if args.json:
+        atomic_write_text(args.json, json.dumps(doc, indent=2) + "\n")
+    return 0

@@ -1,0 +1,46 @@
+"""Replay files: a generated sweep scenario written back as a scenario TOML file, so that
+``wheelchair-twin run FILE.toml`` replays a sweep run bit for bit."""
+
+from __future__ import annotations
+
+import math
+
+
+def _deg_exact(rad: float) -> float:
+    """A degree value whose ``math.radians`` is exactly ``rad`` (for bit-exact replay)."""
+    d = math.degrees(rad)
+    for _ in range(64):
+        r = math.radians(d)
+        if r == rad:
+            return d
+        d = math.nextafter(d, math.inf if r < rad else -math.inf)
+    return math.degrees(rad)
+
+
+def scenario_toml(sc) -> str:
+    """A scenario file (``twin.scenario`` format) that loads back into ``sc``'s run:
+    ``wheelchair-twin run FILE.toml`` replays a sweep run bit for bit."""
+    r = sc.room
+    if r is None or r.furniture or r.patches:
+        raise ValueError("scenario_toml writes generated rooms without furniture only")
+    lines = [f"# replay of {sc.source}", f'name = "{sc.name}"', f"seed = {sc.seed}",
+             f"time_limit = {sc.time_limit!r}", "", "[room]",
+             f"width = {r.width!r}", f"depth = {r.depth!r}",
+             f"wall_thickness = {r.wall_thickness!r}", f"wall_height = {r.wall_height!r}"]
+    if r.door_width is None:
+        lines.append("no_door = true")
+    else:
+        lines.append(f"door_width = {r.door_width!r}")
+    lines += [f'disposition = "{r.disposition}"', f"door_offset = {r.door_offset!r}",
+              f"beyond = {r.beyond!r}", "", "[start]", f"x = {float(sc.start[0])!r}",
+              f"y = {float(sc.start[1])!r}", f"psi_deg = {_deg_exact(float(sc.start[2]))!r}"]
+    if sc.person is not None:
+        wps = ", ".join("[" + ", ".join(repr(float(x)) for x in w) + "]"
+                        for w in sc.person.waypoints)
+        lines += ["", "[person]", f"waypoints = [{wps}]", f"radius = {sc.person.radius!r}"]
+    n = sc.noise
+    lines += ["", "[sensor]", f"range_sigma = {n.range_sigma!r}", f"dropout = {n.dropout!r}",
+              f"max_range = {n.max_range!r}", f"beams = {n.beams}", f"fov_deg = {n.fov_deg!r}",
+              f"encoder_ticks = {n.encoder_ticks}", "", "[chair]",
+              f"occupant_mass = {float(sc.occupant_mass)!r}", ""]
+    return "\n".join(lines)

@@ -1,0 +1,82 @@
+"""C² spline and comfort-limited time law (pipeline/trajectory.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+from wheelchair_twin.pipeline.planning.trajectory import Limits, build_trajectory
+
+DT = 0.005
+
+
+def _paths(seed=1, count=5):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        k = rng.integers(4, 9)
+        steps = np.column_stack((np.full(k, 0.4), rng.normal(0, 0.15, k)))
+        yield np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+
+
+def _kinematics(traj):
+    t, h, dh, ddh = traj.sample(DT)
+    v = np.hypot(*dh.T)
+    tan = dh / np.maximum(v, 1e-12)[:, None]
+    at = np.sum(ddh * tan, axis=1)
+    alat = np.abs(ddh[:, 0] * tan[:, 1] - ddh[:, 1] * tan[:, 0])
+    return t, h, dh, ddh, v, at, alat
+
+
+def test_spline_is_C2_at_knots():
+    for pts in _paths():
+        tr = build_trajectory(pts, heading=0.0)
+        knots = tr.spline.x[1:-1]
+        eps = 1e-7
+        for d in (0, 1, 2):
+            left, right = tr.spline(knots - eps, d), tr.spline(knots + eps, d)
+            scale = 1.0 + np.abs(tr.spline(knots, d)).max()
+            assert np.abs(left - right).max() < 1e-4 * scale
+        # the third derivative does jump (it is a cubic): the check above is not vacuous
+        assert np.abs(tr.spline(knots - eps, 3) - tr.spline(knots + eps, 3)).max() > 1e-3
+
+
+def test_limits_respected_and_ends_at_rest():
+    lim = Limits()
+    for pts in _paths(seed=2):
+        tr = build_trajectory(pts, lim, heading=0.0, slow_points=pts[-2:-1])
+        t, h, dh, ddh, v, at, alat = _kinematics(tr)
+        assert v.max() <= lim.v_max + 1e-6
+        assert np.abs(at).max() <= lim.a_max + 1e-6
+        assert alat.max() <= lim.a_lat + 1e-6
+        jerk = np.diff(at) / DT
+        assert np.abs(jerk).max() <= lim.j_max
+        np.testing.assert_allclose(h[-1], pts[-1], atol=1e-6)
+        assert v[-1] < 1e-6 and v[0] < 1e-6
+        near = np.hypot(*(h - pts[-2]).T) <= lim.slow_radius
+        assert v[near].max() <= lim.v_slow + 1e-6
+
+
+def test_derivatives_are_consistent():
+    tr = build_trajectory(next(_paths(seed=3)), heading=0.0)
+    t, h, dh, ddh = tr.sample(DT)
+    np.testing.assert_allclose(np.diff(h, axis=0) / DT, 0.5 * (dh[1:] + dh[:-1]), atol=1e-3)
+    np.testing.assert_allclose(np.diff(dh, axis=0) / DT, 0.5 * (ddh[1:] + ddh[:-1]), atol=2e-2)
+
+
+def test_replanning_is_continuous_in_position_and_velocity():
+    lim = Limits()
+    pts = next(_paths(seed=4))
+    tr = build_trajectory(pts, lim, heading=0.0)
+    for tc in (1.0, 2.5, 4.0):
+        st = tr.state(tc)
+        shifted = pts[2:] + np.array([0.0, 0.15])  # the new nodes moved (a person, say)
+        tr2 = build_trajectory(np.vstack([st.h, shifted]), lim, t0=tc, start=st)
+        s2 = tr2.state(tc)
+        np.testing.assert_allclose(s2.h, st.h, atol=1e-9)
+        np.testing.assert_allclose(s2.dh, st.dh, atol=1e-9)
+        tan = st.dh / np.hypot(*st.dh)
+        assert abs((s2.ddh - st.ddh) @ tan) < 1e-6  # tangential acceleration matched
+        # just after the switch the desired state moves on smoothly
+        s3 = tr2.state(tc + 0.01)
+        assert np.hypot(*(s3.h - st.h)) <= 0.01 * lim.v_max + 1e-6
+        _, h2, _, _, v2, at2, _ = _kinematics(tr2)
+        assert v2.max() <= lim.v_max + 1e-6 and np.abs(at2).max() <= lim.a_max + 1e-6
+        np.testing.assert_allclose(h2[-1], shifted[-1], atol=1e-6)

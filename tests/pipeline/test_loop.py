@@ -1,0 +1,179 @@
+"""The closed loop against the twin (issue 5): crossing, blocking, never reading truth."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from wheelchair_twin.pipeline.cli.main import main
+from wheelchair_twin.pipeline.evaluation.run import run_scenario
+from wheelchair_twin.pipeline.loop import DoorCrossing, LoopConfig
+from wheelchair_twin.twin.scenario import PersonPath, load
+from wheelchair_twin.twin.sim import Twin
+
+
+def _check_crossed(m):
+    assert m.result == "crossed", m
+    assert m.crossed and not m.collision, m
+    assert m.min_clearance_m > 0.0
+
+
+def test_door_middle_crosses_with_slam():
+    r = run_scenario(load("door-middle"), seed=1)
+    _check_crossed(r.metrics)
+    assert r.metrics.slam_error_at_door_m < 0.05
+    assert r.metrics.slam_heading_error_at_door_deg < 2.0
+
+
+def test_pipeline_never_reads_ground_truth(monkeypatch):
+    tw = Twin(load("door-left"), seed=0)
+    pipe = DoorCrossing(tw.chair, LoopConfig())
+    obs = tw.reset()
+
+    def forbidden(*_a, **_k):
+        raise AssertionError("the pipeline read the ground truth")
+
+    monkeypatch.setattr(Twin, "truth", forbidden)
+    monkeypatch.setattr(Twin, "clearance", forbidden)
+    for _ in range(60):
+        obs = tw.step(*pipe.step(obs))
+    assert pipe.started  # it found the door on its own
+
+
+def test_a_door_blocked_for_good_stops_safely(tmp_path, capsys):
+    sc = load("door-middle")
+    # walks into the doorway once the chair has seen it, and stays there
+    stand = np.array([[3.5, 6.5, 0.0], [3.5, 6.5, 1.0], [2.0, 5.1, 3.0], [2.0, 5.1, 1000.0]])
+    sc = sc.with_(person=PersonPath(stand, 0.25), time_limit=60.0)
+    cfg = LoopConfig(blocked_timeout=15.0)
+    r = run_scenario(sc, seed=0, config=cfg)
+    m = r.metrics
+    assert m.result == "blocked" and m.blocked
+    assert not m.collision and not m.crossed
+    assert r.samples[-1].u == pytest.approx(0.0, abs=0.02)
+
+
+def test_run_cli_writes_json_and_exit_code_0_when_crossed(tmp_path, capsys):
+    out = tmp_path / "run.json"
+    code = main(["run", "door-right", "--seed", "2", "--quiet", "--json", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    doc = json.loads(out.read_text())
+    for key in ("crossed", "collision", "min_clearance_m", "time_s", "rms_tracking_m",
+                "peak_accel_mps2", "peak_jerk_mps3", "peak_yaw_accel_radps2", "theta_hat",
+                "slam_error_at_door_m", "nees_mean"):
+        assert key in doc
+    assert doc["crossed"] is True and len(doc["theta_hat"]) == 6
+    assert "crossed" in printed
+
+
+def test_run_cli_exit_1_when_no_door(capsys):
+    code = main(["run", "open-room", "--quiet"])
+    assert code == 1
+    assert "no door" in capsys.readouterr().out
+
+
+def test_run_cli_bad_gains_file(tmp_path, capsys):
+    g = tmp_path / "g.toml"
+    g.write_text("[gains.mine]\nK1 = [1.0]\n")
+    code = main(["run", "door-left", "--gains", str(g), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and str(g) in err and "gains.mine.K1" in err
+
+
+def test_same_seed_same_run():
+    a = run_scenario(load("door-left"), seed=3).metrics.to_dict()
+    b = run_scenario(load("door-left"), seed=3).metrics.to_dict()
+    assert a == b
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", ["door-left", "door-middle", "door-right", "door-person"])
+def test_presets_cross_for_20_seeds(preset):
+    for seed in range(20):
+        _check_crossed(run_scenario(load(preset), seed=seed).metrics)
+
+
+def _random_rooms(n: int = 200):
+    """(seed, metrics) of the issue's randomized rooms: door 0.8–1.1 m, all dispositions,
+    start 2–6 m away, heading ±45°, a person in a third of them."""
+    from wheelchair_twin.twin.scenario import random_scenario
+
+    for seed in range(n):
+        sc = random_scenario(seed, person_probability=1 / 3)
+        yield seed, run_scenario(sc, seed=seed).metrics
+
+
+@pytest.fixture(scope="module")
+def random_rooms():
+    return list(_random_rooms())
+
+
+@pytest.mark.slow
+def test_200_random_rooms_cross_without_collision(random_rooms):
+    failures = [(seed, m.result) for seed, m in random_rooms if not m.crossed]
+    assert not [seed for seed, m in random_rooms if m.collision]
+    assert len(random_rooms) - len(failures) >= 196, failures
+
+
+@pytest.mark.slow
+def test_200_random_rooms_within_comfort_limits(random_rooms):
+    from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
+
+    limits = ComfortLimits()
+    over = [(seed, m.peak_accel_mps2, m.peak_jerk_mps3) for seed, m in random_rooms
+            if m.crossed and (m.peak_accel_mps2 > limits.peak_accel_mps2
+                              or m.peak_jerk_mps3 > limits.peak_jerk_mps3)]
+    assert not over, over
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault", ["dropout", "slip", "pause"])
+def test_faults_for_20_seeds(fault):
+    from wheelchair_twin.twin.scenario import Box, SensorNoise
+
+    base = load("door-middle")
+    for seed in range(20):
+        if fault == "dropout":
+            sc = base.with_(noise=SensorNoise(dropout=0.10))
+        elif fault == "slip":
+            patch = Box(2.0, 3.2, 0.8, 0.6, friction=0.15)
+            sc = base.with_(room=base.room.__class__(**{**base.room.__dict__,
+                                                        "patches": (patch,)}))
+        else:
+            wp = np.array([[3.5, 6.2, 0.0], [2.0, 5.3, 3.0], [2.0, 5.3, 13.0],
+                           [0.5, 6.5, 17.0]])
+            sc = base.with_(person=PersonPath(wp, 0.22), time_limit=90.0)
+        _check_crossed(run_scenario(sc, seed=seed).metrics)
+
+
+def test_scenario_toml_can_switch_faults_on(tmp_path):
+    f = tmp_path / "faults.toml"
+    f.write_text("""
+[room]
+door_width = 0.9
+patches = [{x = 2.0, y = 3.0, sx = 0.8, sy = 0.5, friction = 0.15}]
+[start]
+x = 2.0
+y = 1.2
+[sensor]
+dropout = 0.1
+[person]
+waypoints = [[3.5, 6.2, 0.0], [2.0, 5.3, 3.0], [2.0, 5.3, 13.0], [0.5, 6.5, 17.0]]
+""")
+    sc = load(f)
+    assert sc.noise.dropout == 0.1 and sc.room.patches[0].friction == 0.15
+    assert math.isclose(sc.person.position(8.0)[1], 5.3)
+
+
+def test_chair_nosed_into_the_side_wall_backs_off_and_crosses():
+    """Random room 195: a 0.81 m door abutting the side wall. The chair noses into the
+    wall next to the door and alternates between tracking and braking; the blockage clock
+    runs on through those bursts, so it backs off, turning towards the door, and crosses
+    (before: a 90 s timeout)."""
+    from wheelchair_twin.twin.scenario import random_scenario
+
+    r = run_scenario(random_scenario(195, person_probability=1 / 3), seed=195)
+    assert r.metrics.crossed and not r.metrics.collision, r.metrics.result
+    backing = [s for s in r.samples if s.u_ref < 0]
+    assert backing and any(abs(s.w_ref) > 0.05 for s in backing)
