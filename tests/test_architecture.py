@@ -25,7 +25,7 @@ LAYERS = [
     ["models"],
     ["twin"],
     ["identification"],
-    ["pipeline.kernels"],
+    ["pipeline.kernels", "pipeline.geometry"],
     ["pipeline.perception"],
     ["pipeline.slam", "pipeline.planning", "pipeline.control"],
     ["pipeline.evaluation.metrics", "pipeline.evaluation.comfort",

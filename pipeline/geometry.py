@@ -1,0 +1,53 @@
+"""Planar geometry shared by every stage: angle wrapping and SE(2) poses.
+
+Conventions (DESIGN.md): angles in radians wrapped to (−π, π]; a pose is (x, y, ψ); the
+pose ``a ⊕ b`` is ``b`` expressed in ``a``'s frame and then in ``a``'s parent frame.
+:func:`wrap` works on floats and arrays (numpy); :func:`wrap_angle` is the same for one
+float inside a compiled kernel.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from wheelchair_twin.pipeline.kernels import kernel
+
+
+def wrap(a):
+    """Angles wrapped to (−π, π] (a float for a float, an array for an array)."""
+    out = np.pi - np.mod(np.pi - np.asarray(a, float), 2.0 * np.pi)
+    return float(out) if out.ndim == 0 else out
+
+
+@kernel
+def wrap_angle(a: float) -> float:
+    """One angle wrapped to (−π, π] (for compiled kernels; :func:`wrap` elsewhere)."""
+    return math.pi - (math.pi - a) % (2.0 * math.pi)
+
+
+def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pose composition ``a ⊕ b`` (b expressed in a's frame)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], wrap(a[2] + b[2])])
+
+
+def inverse(a: np.ndarray) -> np.ndarray:
+    """Inverse pose ``a⁻¹`` (``a ⊕ a⁻¹`` is the identity)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], wrap(-a[2])])
+
+
+def points_to_parent(frame: np.ndarray, pts) -> np.ndarray:
+    """(n, 2) points given in ``frame`` (a pose x, y, ψ) expressed in its parent frame."""
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    pts = np.asarray(pts, float).reshape(-1, 2)
+    return frame[:2] + pts @ np.array([[c, s], [-s, c]])
+
+
+def points_to_frame(frame: np.ndarray, pts) -> np.ndarray:
+    """(n, 2) points of the parent frame expressed in ``frame`` (inverse of
+    :func:`points_to_parent`)."""
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    pts = np.asarray(pts, float).reshape(-1, 2) - np.asarray(frame[:2], float)
+    return pts @ np.array([[c, -s], [s, c]])
