@@ -3,7 +3,7 @@
 Conventions (DESIGN.md): angles in radians wrapped to (−π, π]; a pose is (x, y, ψ); the
 pose ``a ⊕ b`` is ``b`` expressed in ``a``'s frame and then in ``a``'s parent frame.
 :func:`wrap` works on floats and arrays (numpy); :func:`wrap_angle` is the same for one
-float inside a compiled kernel.
+float inside a compiled kernel, and :func:`distance` the length of a 2-vector there.
 """
 
 from __future__ import annotations
@@ -24,6 +24,15 @@ def wrap(a):
 def wrap_angle(a: float) -> float:
     """One angle wrapped to (−π, π] (for compiled kernels; :func:`wrap` elsewhere)."""
     return math.pi - (math.pi - a) % (2.0 * math.pi)
+
+
+@kernel
+def distance(dx: float, dy: float) -> float:
+    """Length ``√(dx² + dy²)`` of the vector (dx, dy), for compiled kernels. Written out
+    rather than ``math.hypot``: compiled, that is the C library's ``hypot``, in plain
+    Python (``NUMBA_DISABLE_JIT=1``) CPython's own algorithm, and the two can differ in
+    the last bit; these three IEEE operations round the same in both."""
+    return math.sqrt(dx * dx + dy * dy)
 
 
 def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:

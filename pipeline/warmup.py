@@ -4,14 +4,16 @@ The first run after an install compiles the perception and SLAM kernels (about 2
 :func:`warm_up` does it up front — before a process pool starts, so that the workers load
 the cache rather than each compile it — and :func:`announce_compilation` says so in one
 line. This module sits above the kernel modules it compiles
-(:mod:`wheelchair_twin.pipeline.kernels` imports nothing of the pipeline).
+(:mod:`wheelchair_twin.pipeline.kernels` imports nothing of the pipeline). With
+``NUMBA_DISABLE_JIT=1`` the kernels are plain Python functions: there is nothing to
+compile, :func:`compiled_on_disk` is True and :func:`warm_up` does nothing.
 """
 
 from __future__ import annotations
 
 from contextlib import contextmanager
 
-import numba
+from wheelchair_twin.pipeline.kernels import JIT, kernels_of
 from wheelchair_twin.pipeline.perception import doorway, features
 from wheelchair_twin.pipeline.slam import ekf
 
@@ -20,15 +22,19 @@ KERNEL_MODULES = (features, doorway, ekf)
 
 
 def _kernels(*modules) -> list:
-    return [v for m in modules for v in vars(m).values()
-            if isinstance(v, numba.core.dispatcher.Dispatcher)]
+    """The kernels of these modules (compiled dispatchers, or plain functions with JIT
+    disabled)."""
+    return kernels_of(*modules)
 
 
 def compiled_on_disk(*modules) -> bool:
     """Whether numba's cache holds an entry for every kernel of these modules (False
-    after a fresh install, until the first run has compiled them)."""
+    after a fresh install, until the first run has compiled them; True with JIT
+    disabled, where nothing is compiled)."""
     import os
 
+    if not JIT:
+        return True
     for k in _kernels(*modules):
         cache = getattr(k, "_cache", None)
         index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
@@ -50,7 +56,10 @@ def announce_compilation(stream=None) -> None:
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel now, on a small synthetic scan: a
     wall 2 m ahead with a 1 m doorway in it and a side wall. Call it before starting a
-    process pool, so that the workers load the cache rather than each compile it."""
+    process pool, so that the workers load the cache rather than each compile it.
+    Nothing to do with JIT disabled."""
+    if not JIT:
+        return
     announce_compilation()
     with _interruptible():
         _compile_all()

@@ -24,33 +24,26 @@ each jamb's covariance from its wall line's (ρ, α) covariance across the wall 
 edge quantisation (uniform over the gap between the last hit and the next ray) along it.
 Everything is in the chair frame; nothing here reads ground truth.
 
-Implementation: the per-scan work runs in numba kernels (``@kernel``, :mod:`pipeline.kernels`)
+Implementation: the per-scan work runs in kernels (``@kernel``, :mod:`pipeline.kernels`)
 in the second half of this module, because in Python and numpy each of its small steps
 (a few beams walked per wall end, a few dozen candidate pairs, each a handful of 2-vector
-products) cost a call (≈1 µs) for a few flops: :func:`detect` took ≈0.08–0.12 ms a scan,
-the one compiled call it now makes (:func:`_detect`: the jambs :func:`_jambs`, case (a)
-in its loop over jamb pairs, case (b) in :func:`_abutting`, each candidate through
-:func:`_add` and :func:`_clear`, then closest first) ≈0.01 ms. The wrapper passes the scan,
-the features and the parameters as contiguous arrays and plain floats and ints, and builds
-the :class:`Doorway` records from the rows the kernel returns. The kernels give the same
-doorways, with the same values to the bit, as the numpy/Python code they replace: the same
-operations in the same order, with libm's ``cos``/``sin``/``atan2``/``hypot`` as ``math``
-and numpy use, CPython's ``math.hypot`` (:func:`pipeline.perception.exact.py_hypot`), numpy's
-binary search (:func:`_beams_between`) and division by zero, and the fused multiply-adds of
-OpenBLAS's ``ddot``/``dgemv`` for numpy's 2-vector products (:func:`_dot`, :func:`_row`);
-the one exception is a square that CPython computed with libm's ``pow`` (within an ulp of
-the variance it divides). The first call in a fresh install compiles them (a few seconds,
-then numba's cache).
+products) costs a call (≈1 µs) for a few flops: :func:`detect_all` makes one compiled call,
+:func:`_detect` (the jambs :func:`_jambs`, case (a) in its loop over jamb pairs, case (b)
+in :func:`_abutting`, each candidate through :func:`_add` and :func:`_clear`, then closest
+first), ≈0.01 ms a scan. The kernels read the scan, the lines and the settings as three
+records (:class:`_Beams`, :class:`_Walls`, :class:`_Limits`) and write one row of an array
+per doorway (:class:`_Found`), from which the wrapper builds the :class:`Doorway` records.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+from wheelchair_twin.pipeline.geometry import distance
 from wheelchair_twin.pipeline.kernels import as_f64, kernel
-from wheelchair_twin.pipeline.perception.exact import fma, py_div, py_hypot
 from wheelchair_twin.pipeline.perception.features import Features
 from wheelchair_twin.twin.observation import Scan
 
@@ -128,17 +121,75 @@ _MERGE_DIST = 0.3  # doorways whose midpoints are closer than this are one doorw
 _MID, _WIDTH, _COV, _JAMBS, _NORMAL, _NREC = 0, 2, 3, 7, 11, 13
 
 
+class _Beams(NamedTuple):
+    """The scan as the kernels read it (chair frame)."""
+
+    r: np.ndarray  # (n,) ranges (REP 117: inf no return, nan a dropout)
+    ang: np.ndarray  # (n,) beam angles, increasing (right to left)
+    ox: float  # the laser origin
+    oy: float
+    xy: np.ndarray  # (n, 2) the returns, nan where not valid (Features.xy)
+    valid: np.ndarray  # (n,) which beams are valid returns
+
+
+class _Walls(NamedTuple):
+    """The scan's lines (:class:`Features`)."""
+
+    rho: np.ndarray  # (m,) ρ
+    alpha: np.ndarray  # (m,) α
+    cov: np.ndarray  # (m, 2, 2) covariance of (ρ, α)
+    ends: np.ndarray  # (m, 2, 2) end points, in scan order
+    beams: np.ndarray  # (m, 2) first and last beam
+
+
+class _Limits(NamedTuple):
+    """The thresholds of :class:`DoorParams` (``min_width`` the chair width + margin)."""
+
+    min_width: float
+    max_width: float
+    min_wall: float
+    min_wall_abutting: float
+    depth_min: float
+    min_through: int
+    front_tol: float
+    on_tol: float
+    reach: float
+    extent_tol: float
+    continue_dist: float
+
+    @staticmethod
+    def of(p: DoorParams) -> _Limits:
+        return _Limits(float(p.min_width), float(p.max_width), float(p.min_wall),
+                       float(p.min_wall_abutting), float(p.depth_min), int(p.min_through),
+                       float(p.front_tol), float(p.on_tol), float(p.reach),
+                       float(p.extent_tol), float(p.continue_dist))
+
+
+class _Jambs(NamedTuple):
+    """The jambs of a scan (:func:`_jambs`), one entry each."""
+
+    line: np.ndarray  # the wall's line index
+    side: np.ndarray  # +1 for a segment's left end (gap at higher beams), −1 its right end
+    beam: np.ndarray  # the last beam on the wall
+    pt: np.ndarray  # (k, 2) the jamb point
+    var: np.ndarray  # its variance along the wall (edge quantisation)
+
+
+class _Found(NamedTuple):
+    """The doorways found so far: one row of ``rec`` each (``_MID`` … ``_NORMAL``) and its
+    disposition code (``_DISPOSITIONS``) in ``disp``."""
+
+    rec: np.ndarray
+    disp: np.ndarray
+
+
 def detect_all(scan: Scan, f: Features, params: DoorParams | None = None) -> list[Doorway]:
     """Every doorway in the scan, closest first (paper §II-B, Fig. 3)."""
-    p = params or _DEFAULT_PARAMS
-    rec, disp = _detect(
-        as_f64(scan.ranges), as_f64(scan.angles), float(f.origin[0]), float(f.origin[1]),
-        as_f64(f.xy), np.ascontiguousarray(f.valid, np.bool_), as_f64(f.rho), as_f64(f.alpha),
-        as_f64(f.line_cov), as_f64(f.endpoints), np.ascontiguousarray(f.beams, np.int64),
-        float(p.min_width), float(p.max_width), float(p.min_wall), float(p.min_wall_abutting),
-        float(p.depth_min), int(p.min_through), float(p.front_tol), float(p.on_tol),
-        float(p.reach), float(p.extent_tol), float(p.continue_dist),
-    )
+    sc = _Beams(as_f64(scan.ranges), as_f64(scan.angles), float(f.origin[0]),
+                float(f.origin[1]), as_f64(f.xy), np.ascontiguousarray(f.valid, np.bool_))
+    walls = _Walls(as_f64(f.rho), as_f64(f.alpha), as_f64(f.line_cov), as_f64(f.endpoints),
+                   np.ascontiguousarray(f.beams, np.int64))
+    rec, disp = _detect(sc, walls, _Limits.of(params or _DEFAULT_PARAMS))
     return [
         Doorway(rec[k, _MID:_WIDTH], float(rec[k, _WIDTH]), rec[k, _COV:_JAMBS].reshape(2, 2),
                 _DISPOSITIONS[d], rec[k, _JAMBS:_NORMAL].reshape(2, 2), rec[k, _NORMAL:_NREC])
@@ -152,27 +203,7 @@ def detect(scan: Scan, f: Features, params: DoorParams | None = None) -> Doorway
     return doors[0] if doors else None
 
 
-# ---------------------------------------------------------------- small products (kernels)
-
-
-@kernel
-def _dot(a0: float, a1: float, b0: float, b1: float) -> float:
-    """``a @ b`` of two 2-vectors as numpy rounds it (OpenBLAS ``ddot``: one fused
-    multiply-add onto the first product); also a 1-row ``(1, 2) @ (2,)``."""
-    return fma(a1, b1, a0 * b0)
-
-
-@kernel
-def _row(a0: float, a1: float, x0: float, x1: float) -> float:
-    """One row of ``A @ x`` for an ``(n, 2)`` matrix, ``n ≥ 2``, as numpy rounds it
-    (OpenBLAS ``dgemv``: the second product, then a fused multiply-add of the first)."""
-    return fma(a0, x0, a1 * x1)
-
-
-@kernel
-def _norm(d0: float, d1: float) -> float:
-    """``np.linalg.norm`` of a 2-vector (``sqrt(d @ d)``)."""
-    return math.sqrt(_dot(d0, d1, d0, d1))
+# ---------------------------------------------------------------- small helpers (kernels)
 
 
 @kernel
@@ -190,6 +221,14 @@ def _point_cov(
 
 
 @kernel
+def _line_point_cov(w: _Walls, i: int, px: float, py: float,
+                    along_var: float) -> tuple[float, float, float]:
+    """:func:`_point_cov` of the point ``p`` on line ``i``."""
+    return _point_cov(w.cov[i, 0, 0], w.cov[i, 0, 1], w.cov[i, 1, 1], w.alpha[i], px, py,
+                      along_var)
+
+
+@kernel
 def _ray_line(ox: float, oy: float, ang: float, rho: float, alpha: float) -> float:
     """Range along the ray from ``o`` at angle ``ang`` to the line (ρ, α); inf if none."""
     c = math.cos(ang - alpha)
@@ -200,45 +239,21 @@ def _ray_line(ox: float, oy: float, ang: float, rho: float, alpha: float) -> flo
 
 
 @kernel
-def _beams_between(ang: np.ndarray, lo: float, hi: float) -> tuple[int, int]:
-    """``(np.searchsorted(ang, lo, "right"), np.searchsorted(ang, hi, "left"))``: numpy's
-    binary search (nan sorts last) for the beams strictly between the angles ``lo``, ``hi``
-    (beam angles increase, right to left)."""
-    i0 = i1 = 0
-    for side in range(2):
-        v = lo if side == 0 else hi
-        a, b = 0, ang.size
-        while a < b:
-            mid = a + ((b - a) >> 1)
-            m = ang[mid]
-            if side == 0:  # not (v < m)
-                below = not (v < m or (m != m and v == v))
-            else:  # m < v
-                below = m < v or (v != v and m == m)
-            if below:
-                a = mid + 1
-            else:
-                b = mid
-        if side == 0:
-            i0 = a
-        else:
-            i1 = a
-    return i0, i1
+def _length(w: _Walls, i: int) -> float:
+    """Length of wall segment ``i``."""
+    return distance(w.ends[i, 1, 0] - w.ends[i, 0, 0], w.ends[i, 1, 1] - w.ends[i, 0, 1])
 
 
 # ---------------------------------------------------------------- jambs
 
 
 @kernel
-def _jambs(
-    r: np.ndarray, ang: np.ndarray, ox: float, oy: float, xy: np.ndarray, rho: np.ndarray,
-    alpha: np.ndarray, ends: np.ndarray, beams: np.ndarray, min_wall: float, on_tol: float,
-    front_tol: float,
-):
-    """Wall ends at depth discontinuities (module docstring): ``(line, side, beam, point,
-    along_var)`` per jamb, ``side`` +1 for a segment's left end (gap at higher beams), −1
-    for its right end, ``beam`` the last beam on the wall."""
-    n, m = r.size, rho.size
+def _jambs(sc: _Beams, w: _Walls, lim: _Limits) -> _Jambs:
+    """Wall ends at depth discontinuities (module docstring), one entry of :class:`_Jambs`
+    each."""
+    r, ang, ox, oy, xy = sc.r, sc.ang, sc.ox, sc.oy, sc.xy
+    on_tol, front_tol = lim.on_tol, lim.front_tol
+    n, m = r.size, w.rho.size
     jline = np.empty(2 * m, np.int64)
     jside = np.empty(2 * m, np.int64)
     jbeam = np.empty(2 * m, np.int64)
@@ -246,13 +261,13 @@ def _jambs(
     jvar = np.empty(2 * m)
     nj = 0
     for i in range(m):
-        if math.hypot(ends[i, 1, 0] - ends[i, 0, 0], ends[i, 1, 1] - ends[i, 0, 1]) < min_wall:
+        if _length(w, i) < lim.min_wall:
             continue
-        rh, al = rho[i], alpha[i]
+        rh, al = w.rho[i], w.alpha[i]
         c_, s_ = math.cos(al), math.sin(al)
         for e in range(2):
             side = 2 * e - 1
-            k0 = beams[i, e]
+            k0 = w.beams[i, e]
             # walk past beams that still lie on the wall line (points the segment dropped)
             k = k0
             nb = k + side
@@ -275,7 +290,7 @@ def _jambs(
                 continue  # the scan's edge, or the wall runs on (e.g. seen at a grazing angle)
             if math.isfinite(r[nb]) and front > front_tol:
                 continue  # the next beam hits something in front of the wall line
-            ex, ey = ends[i, e, 0], ends[i, e, 1]
+            ex, ey = w.ends[i, e, 0], w.ends[i, e, 1]
             if k != k0:
                 pkx = ox + r[k] * math.cos(ang[k])
                 pky = oy + r[k] * math.sin(ang[k])
@@ -287,60 +302,66 @@ def _jambs(
             if math.isfinite(t_line):
                 qx = ox + t_line * math.cos(ang[nb])
                 qy = oy + t_line * math.sin(ang[nb])
-                gap = py_hypot(qx - ex, qy - ey)
+                gap = distance(qx - ex, qy - ey)
                 if gap < 0.5:  # the edge lies between the last hit and the next ray
                     jpt[nj, 0], jpt[nj, 1] = 0.5 * (ex + qx), 0.5 * (ey + qy)
                     jvar[nj] = gap * gap / 12.0
             nj += 1
-    return jline[:nj], jside[:nj], jbeam[:nj], jpt[:nj], jvar[:nj]
+    return _Jambs(jline[:nj], jside[:nj], jbeam[:nj], jpt[:nj], jvar[:nj])
 
 
 # ---------------------------------------------------------------- a candidate doorway
 
 
 @kernel
-def _clear(
-    r: np.ndarray, ang: np.ndarray, ox: float, oy: float, ax: float, ay: float, bx: float,
-    by: float, front_tol: float, depth_min: float, min_through: int,
-) -> bool:
-    """True when the beams between the jambs ``a``, ``b`` pass through the segment ``ab``."""
+def _clear(sc: _Beams, lim: _Limits, ax: float, ay: float, bx: float, by: float) -> bool:
+    """True when the beams between the jambs ``a``, ``b`` pass through the segment ``ab``:
+    no return in front of it (beyond ``front_tol``), at least ``min_through`` beams with
+    no return or a return at least ``depth_min`` behind it."""
+    r, ang, ox, oy = sc.r, sc.ang, sc.ox, sc.oy
     aa = math.atan2(ay - oy, ax - ox)
     ab = math.atan2(by - oy, bx - ox)
     lo, hi = (ab, aa) if ab < aa else (aa, ab)
-    i0, i1 = _beams_between(ang, lo, hi)  # the beams strictly between the jambs
+    # the beams strictly between the jambs' bearings
+    i0 = np.searchsorted(ang, lo, side="right")
+    i1 = np.searchsorted(ang, hi, side="left")
     if i1 <= i0:
         return False
     dx, dy = bx - ax, by - ay
     num = (ax - ox) * dy - (ay - oy) * dx
     through = 0
     for k in range(i0, i1):
-        t = py_div(num, math.cos(ang[k]) * dy - math.sin(ang[k]) * dx)  # range to the door line
+        den = math.cos(ang[k]) * dy - math.sin(ang[k]) * dx
+        if den == 0.0:  # a beam parallel to the door line does not cross it
+            continue
+        t = num / den  # range to the door line
         rk = r[k]
-        if rk < t - front_tol:  # nan and inf compare False: finite returns only
+        if rk < t - lim.front_tol:  # nan and inf compare False: finite returns only
             return False
-        if math.isinf(rk) or (math.isfinite(rk) and rk > t + depth_min):
+        if math.isinf(rk) or (math.isfinite(rk) and rk > t + lim.depth_min):
             through += 1
-    return through >= min_through
+    return through >= lim.min_through
 
 
 @kernel
 def _add(
-    rec: np.ndarray, disp: np.ndarray, nf: int, r: np.ndarray, ang: np.ndarray, ox: float,
-    oy: float, ax: float, ay: float, cov_a: tuple[float, float, float], bx: float, by: float,
-    cov_b: tuple[float, float, float], code: int, min_width: float, max_width: float,
-    front_tol: float, depth_min: float, min_through: int,
+    found: _Found, nf: int, sc: _Beams, lim: _Limits, ax: float, ay: float,
+    cov_a: tuple[float, float, float], bx: float, by: float,
+    cov_b: tuple[float, float, float], code: int,
 ) -> int:
     """Record the doorway between the jambs ``a`` and ``b`` (covariances ``(xx, xy, yy)``)
-    as row ``nf`` of ``rec`` when it is wide enough, clear, and not a doorway already
+    as row ``nf`` of ``found`` when it is wide enough, clear, and not a doorway already
     found; returns the new number of rows."""
-    w = _norm(bx - ax, by - ay)
-    if not (min_width <= w <= max_width):
+    ox, oy = sc.ox, sc.oy
+    w = distance(bx - ax, by - ay)
+    if not (lim.min_width <= w <= lim.max_width) or w == 0.0:
         return nf
-    if not _clear(r, ang, ox, oy, ax, ay, bx, by, front_tol, depth_min, min_through):
+    if not _clear(sc, lim, ax, ay, bx, by):
         return nf
+    rec = found.rec
     mx, my = 0.5 * (ax + bx), 0.5 * (ay + by)
     for d in range(nf):
-        if _norm(rec[d, _MID] - mx, rec[d, _MID + 1] - my) < _MERGE_DIST:
+        if distance(rec[d, _MID] - mx, rec[d, _MID + 1] - my) < _MERGE_DIST:
             return nf
     row = rec[nf]
     row[_MID], row[_MID + 1], row[_WIDTH] = mx, my, w
@@ -352,12 +373,12 @@ def _add(
         row[_JAMBS], row[_JAMBS + 1], row[_JAMBS + 2], row[_JAMBS + 3] = bx, by, ax, ay
     else:
         row[_JAMBS], row[_JAMBS + 1], row[_JAMBS + 2], row[_JAMBS + 3] = ax, ay, bx, by
-    tx, ty = py_div(bx - ax, w), py_div(by - ay, w)
+    tx, ty = (bx - ax) / w, (by - ay) / w
     nx, ny = ty, -tx
-    if _dot(nx, ny, mx - ox, my - oy) < 0:
+    if nx * (mx - ox) + ny * (my - oy) < 0:  # pointing away from the chair
         nx, ny = -nx, -ny
     row[_NORMAL], row[_NORMAL + 1] = nx, ny
-    disp[nf] = code
+    found.disp[nf] = code
     return nf + 1
 
 
@@ -366,67 +387,65 @@ def _add(
 
 @kernel
 def _runs_on(
-    pts: np.ndarray, bx: float, by: float, njx: float, njy: float, rho_j: float, dnx: float,
-    dny: float, on_tol: float, continue_dist: float,
+    sc: _Beams, lim: _Limits, bx: float, by: float, njx: float, njy: float, rho_j: float,
+    dnx: float, dny: float,
 ) -> bool:
     """Whether a return on the line (n_j, ρ_j) lies behind the door line (normal ``dn``)
     within ``continue_dist`` of ``b``: the wall runs on past the jamb."""
-    one = pts.shape[0] == 1  # numpy's (1, 2) @ (2,) is a dot, not a dgemv
-    for k in range(pts.shape[0]):
-        px, py = pts[k, 0], pts[k, 1]
+    for k in range(sc.valid.size):
+        if not sc.valid[k]:
+            continue
+        px, py = sc.xy[k, 0], sc.xy[k, 1]
         qx, qy = px - bx, py - by
-        pn = _dot(px, py, njx, njy) if one else _row(px, py, njx, njy)
-        qd = _dot(qx, qy, dnx, dny) if one else _row(qx, qy, dnx, dny)
-        if abs(pn - rho_j) <= on_tol and qd > 0.0 and math.hypot(qx, qy) <= continue_dist:
+        on = abs(px * njx + py * njy - rho_j) <= lim.on_tol
+        if on and qx * dnx + qy * dny > 0.0 and distance(qx, qy) <= lim.continue_dist:
             return True
     return False
 
 
 @kernel
 def _wall_reaches(
-    ends: np.ndarray, j: int, bx: float, by: float, dnx: float, dny: float, tjx: float,
-    tjy: float, reach: float, extent_tol: float,
+    w: _Walls, lim: _Limits, j: int, bx: float, by: float, dnx: float, dny: float,
+    tjx: float, tjy: float,
 ) -> tuple[bool, bool]:
     """``(reaches, covers)``: whether segment ``j`` reaches at least ``reach`` into the
     room from the door line through ``b`` (normal ``dn``, away from the chair), and
     whether it covers ``b`` along its tangent ``tj`` (to within ``extent_tol``)."""
-    q0x, q0y = ends[j, 0, 0] - bx, ends[j, 0, 1] - by
-    q1x, q1y = ends[j, 1, 0] - bx, ends[j, 1, 1] - by
-    depth0, depth1 = _row(q0x, q0y, dnx, dny), _row(q1x, q1y, dnx, dny)
-    s0, s1 = _row(q0x, q0y, tjx, tjy), _row(q1x, q1y, tjx, tjy)
-    reaches = min(depth0, depth1) <= -reach
-    covers = min(s0, s1) <= extent_tol and max(s0, s1) >= -extent_tol
+    q0x, q0y = w.ends[j, 0, 0] - bx, w.ends[j, 0, 1] - by
+    q1x, q1y = w.ends[j, 1, 0] - bx, w.ends[j, 1, 1] - by
+    depth0, depth1 = q0x * dnx + q0y * dny, q1x * dnx + q1y * dny
+    s0, s1 = q0x * tjx + q0y * tjy, q1x * tjx + q1y * tjy
+    reaches = min(depth0, depth1) <= -lim.reach
+    covers = min(s0, s1) <= lim.extent_tol and max(s0, s1) >= -lim.extent_tol
     return reaches, covers
 
 
 @kernel
-def _abutting(
-    rec: np.ndarray, disp: np.ndarray, nf: int, r: np.ndarray, ang: np.ndarray, ox: float,
-    oy: float, pts: np.ndarray, rho: np.ndarray, alpha: np.ndarray, cov: np.ndarray,
-    ends: np.ndarray, beams: np.ndarray, i: int, side: int, beam: int, jx: float, jy: float,
-    jvar: float, min_width: float, max_width: float, depth_min: float, min_through: int,
-    front_tol: float, on_tol: float, reach: float, extent_tol: float, continue_dist: float,
-) -> int:
-    """Case (b) for the jamb ``j`` (line ``i``, ``side``, ``beam``): a point within a wall
-    where the extension of the jamb's wall meets it; returns the new number of rows."""
+def _abutting(found: _Found, nf: int, sc: _Beams, w: _Walls, lim: _Limits, jb: _Jambs,
+              a: int) -> int:
+    """Case (b) for the jamb ``a`` (on line ``i``): a point ``b`` within another wall
+    ``j`` where the extension of the jamb's wall meets it; returns the new number of
+    rows."""
+    i, side, beam = jb.line[a], jb.side[a], jb.beam[a]
+    jx, jy = jb.pt[a, 0], jb.pt[a, 1]
     e = 1 if side == 1 else 0
-    ux, uy = ends[i, e, 0] - ends[i, 1 - e, 0], ends[i, e, 1] - ends[i, 1 - e, 1]
-    nu = _norm(ux, uy)
-    ux, uy = py_div(ux, nu), py_div(uy, nu)
-    nix, niy = math.cos(alpha[i]), math.sin(alpha[i])
-    for j in range(rho.size):
+    ux, uy = w.ends[i, e, 0] - w.ends[i, 1 - e, 0], w.ends[i, e, 1] - w.ends[i, 1 - e, 1]
+    nu = distance(ux, uy)  # at least min_wall_abutting
+    ux, uy = ux / nu, uy / nu  # along wall i, towards the gap
+    nix, niy = math.cos(w.alpha[i]), math.sin(w.alpha[i])
+    for j in range(w.rho.size):
         if j == i:
             continue
-        if side == 1 and beams[j, 0] <= beam:
+        if side == 1 and w.beams[j, 0] <= beam:
             continue
-        if side == -1 and beams[j, 1] >= beam:
+        if side == -1 and w.beams[j, 1] >= beam:
             continue
-        njx, njy = math.cos(alpha[j]), math.sin(alpha[j])
+        njx, njy = math.cos(w.alpha[j]), math.sin(w.alpha[j])
         den = njx * ux + njy * uy
         if abs(den) < _SIN30:
             continue
-        dist = (rho[j] - (njx * jx + njy * jy)) / den
-        if not (min_width <= dist <= max_width):
+        dist = (w.rho[j] - (njx * jx + njy * jy)) / den
+        if not (lim.min_width <= dist <= lim.max_width):
             continue
         bx, by = jx + dist * ux, jy + dist * uy
         # the wall j must reach into the room and run on through b: its segment covers b,
@@ -434,27 +453,23 @@ def _abutting(
         # grazing angle breaks up into sparse points)
         tjx, tjy = -njy, njx
         dnx, dny = uy, -ux
-        if _dot(dnx, dny, bx - ox, by - oy) < 0:
+        if dnx * (bx - sc.ox) + dny * (by - sc.oy) < 0:
             dnx, dny = -dnx, -dny
-        reaches, covers = _wall_reaches(ends, j, bx, by, dnx, dny, tjx, tjy, reach,
-                                        extent_tol)
+        reaches, covers = _wall_reaches(w, lim, j, bx, by, dnx, dny, tjx, tjy)
         if not reaches:
             continue
-        if not covers and not _runs_on(pts, bx, by, njx, njy, rho[j], dnx, dny, on_tol,
-                                       continue_dist):
+        if not covers and not _runs_on(sc, lim, bx, by, njx, njy, w.rho[j], dnx, dny):
             continue
         # covariance of b: across wall j from its line, along wall j from wall i
-        vxx, vxy, vyy = _point_cov(cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1], alpha[i], bx, by,
-                                   0.0)
-        s_ = abs(_dot(nix, niy, tjx, tjy))
-        along = _dot(_dot(nix, niy, vxx, vxy), _dot(nix, niy, vxy, vyy), nix, niy)
+        vxx, vxy, vyy = _line_point_cov(w, i, bx, by, 0.0)
+        s_ = abs(nix * tjx + niy * tjy)
+        along = (nix * vxx + niy * vxy) * nix + (nix * vxy + niy * vyy) * niy  # n_iᵀ V n_i
         m = max(s_, 0.3)
-        along = along / (m * m)  # CPython's ``** 2`` is libm's pow: at most 1 ulp apart
-        cov_b = _point_cov(cov[j, 0, 0], cov[j, 0, 1], cov[j, 1, 1], alpha[j], bx, by, along)
-        cov_a = _point_cov(cov[i, 0, 0], cov[i, 0, 1], cov[i, 1, 1], alpha[i], jx, jy, jvar)
-        left = math.atan2(by - oy, bx - ox) > math.atan2(jy - oy, jx - ox)
-        nf = _add(rec, disp, nf, r, ang, ox, oy, jx, jy, cov_a, bx, by, cov_b,
-                  1 if left else 2, min_width, max_width, front_tol, depth_min, min_through)
+        along = along / (m * m)
+        cov_b = _line_point_cov(w, j, bx, by, along)
+        cov_a = _line_point_cov(w, i, jx, jy, jb.var[a])
+        left = math.atan2(by - sc.oy, bx - sc.ox) > math.atan2(jy - sc.oy, jx - sc.ox)
+        nf = _add(found, nf, sc, lim, jx, jy, cov_a, bx, by, cov_b, 1 if left else 2)
     return nf
 
 
@@ -462,71 +477,37 @@ def _abutting(
 
 
 @kernel
-def _detect(
-    r: np.ndarray, ang: np.ndarray, ox: float, oy: float, xy: np.ndarray, valid: np.ndarray,
-    rho: np.ndarray, alpha: np.ndarray, cov: np.ndarray, ends: np.ndarray, beams: np.ndarray,
-    min_width: float, max_width: float, min_wall: float, min_wall_abutting: float,
-    depth_min: float, min_through: int, front_tol: float, on_tol: float, reach: float,
-    extent_tol: float, continue_dist: float,
-):
+def _detect(sc: _Beams, w: _Walls, lim: _Limits):
     """Every doorway of one scan, closest first: ``(rec, disp)`` with one row of ``rec``
     per doorway (midpoint, width, covariance, jambs, normal; ``_MID`` … ``_NORMAL``) and
     its disposition code (``_DISPOSITIONS``)."""
-    jl, js, jk, jp, jv = _jambs(r, ang, ox, oy, xy, rho, alpha, ends, beams, min_wall, on_tol,
-                                front_tol)
-    nj, m = jl.size, rho.size
+    jb = _jambs(sc, w, lim)
+    nj, m = jb.line.size, w.rho.size
     cap = nj * (nj + m) + 1  # at most one doorway per candidate pair
-    rec = np.empty((cap, _NREC))
-    disp = np.empty(cap, np.int64)
+    found = _Found(np.empty((cap, _NREC)), np.empty(cap, np.int64))
     nf = np.int64(0)  # not a literal 0: one specialisation of _add and _abutting
     middle = np.int64(0)
     # (a) two wall ends facing each other across the gap
     for a in range(nj):
-        if js[a] != 1:
+        if jb.side[a] != 1:
             continue
-        ia = jl[a]
-        cov_a = _point_cov(cov[ia, 0, 0], cov[ia, 0, 1], cov[ia, 1, 1], alpha[ia], jp[a, 0],
-                           jp[a, 1], jv[a])
+        ax, ay = jb.pt[a, 0], jb.pt[a, 1]
+        cov_a = _line_point_cov(w, jb.line[a], ax, ay, jb.var[a])
         for b in range(nj):
-            if js[b] != -1 or jk[b] <= jk[a] or jl[b] == ia:
+            if jb.side[b] != -1 or jb.beam[b] <= jb.beam[a] or jb.line[b] == jb.line[a]:
                 continue
-            gap = py_hypot(jp[b, 0] - jp[a, 0], jp[b, 1] - jp[a, 1])
-            if not (min_width <= gap <= max_width):
+            bx, by = jb.pt[b, 0], jb.pt[b, 1]
+            if not (lim.min_width <= distance(bx - ax, by - ay) <= lim.max_width):
                 continue
-            ib = jl[b]
-            cov_b = _point_cov(cov[ib, 0, 0], cov[ib, 0, 1], cov[ib, 1, 1], alpha[ib],
-                               jp[b, 0], jp[b, 1], jv[b])
-            nf = _add(rec, disp, nf, r, ang, ox, oy, jp[a, 0], jp[a, 1], cov_a, jp[b, 0],
-                      jp[b, 1], cov_b, middle, min_width, max_width, front_tol, depth_min,
-                      min_through)
+            cov_b = _line_point_cov(w, jb.line[b], bx, by, jb.var[b])
+            nf = _add(found, nf, sc, lim, ax, ay, cov_a, bx, by, cov_b, middle)
     # (b) a wall end and a point within a wall that reaches into the room
-    nv = 0
-    for k in range(valid.size):
-        nv += 1 if valid[k] else 0
-    pts = np.empty((nv, 2))
-    nv = 0
-    for k in range(valid.size):
-        if valid[k]:
-            pts[nv, 0], pts[nv, 1] = xy[k, 0], xy[k, 1]
-            nv += 1
     for a in range(nj):
-        i = jl[a]
-        if math.hypot(ends[i, 1, 0] - ends[i, 0, 0],
-                      ends[i, 1, 1] - ends[i, 0, 1]) < min_wall_abutting:
-            continue
-        nf = _abutting(rec, disp, nf, r, ang, ox, oy, pts, rho, alpha, cov, ends, beams, i,
-                       js[a], jk[a], jp[a, 0], jp[a, 1], jv[a], min_width, max_width,
-                       depth_min, min_through, front_tol, on_tol, reach, extent_tol,
-                       continue_dist)
-    # closest first (a stable insertion sort, as Python's sort)
+        if _length(w, jb.line[a]) >= lim.min_wall_abutting:
+            nf = _abutting(found, nf, sc, w, lim, jb, a)
+    # closest first (a stable sort: equally far doorways stay in the order found)
     key = np.empty(nf)
-    order = np.empty(nf, np.int64)
     for d in range(nf):
-        key[d] = _norm(rec[d, _MID] - ox, rec[d, _MID + 1] - oy)
-        order[d] = d
-        q = d
-        while q > 0 and key[order[q - 1]] > key[d]:
-            order[q] = order[q - 1]
-            q -= 1
-        order[q] = d
-    return rec[order], disp[order]
+        key[d] = distance(found.rec[d, _MID] - sc.ox, found.rec[d, _MID + 1] - sc.oy)
+    order = np.argsort(key, kind="mergesort")
+    return found.rec[order], found.disp[order]

@@ -38,18 +38,12 @@ Pipeline of :func:`extract`, for a scan of any beam count:
 
 Implementation: the per-point work (clustering, split, shared-point resolution, merge,
 refinement, trimming, the TLS fits, endpoint projection, the length filter, the covariance
-sums and the corner loop) runs in numba kernels (``@kernel``, :mod:`pipeline.kernels`) in the
-second half of this module, one section per step above, because in Python and numpy each
-of those small steps cost a call (≈1 µs) for a few flops: :func:`extract` took ≈0.3–0.5 ms
-a scan, the four compiled calls it now makes (steps 1–2, per-beam arrays, 3, 4) ≈0.03 ms.
-The kernels give the same results, to the bit, as the numpy/Python code they replace
-(the same operations in the same order, with libm's ``cos``/``sin``/``atan2`` as numpy
-and ``math`` use; CPython's ``math.hypot`` (:func:`pipeline.perception.exact.py_hypot`),
-numpy's pairwise
-summation of ``np.add.reduceat`` in :func:`_pairwise_sum`, and the fused multiply-adds
-of OpenBLAS's ``dgemm`` in :func:`_corner_cov`). Parameters reach the kernels as plain
-floats and ints; the first call in a fresh install compiles them (a few seconds, then
-numba's cache).
+sums and the corner loop) runs in kernels (``@kernel``, :mod:`pipeline.kernels`) in the
+second half of this module, one section per step above: in Python and numpy each of those
+small steps costs a call (≈1 µs) for a few flops, compiled the four calls :func:`extract`
+makes (steps 1–2, per-beam arrays, 3, 4) take ≈0.03 ms a scan. Their settings reach them
+as one record per call (:class:`_SegmentArgs`, :class:`_LineArgs`, :class:`_CornerArgs`,
+built from :class:`FeatureParams`).
 
 No ground truth.
 """
@@ -58,10 +52,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
+from wheelchair_twin.pipeline.geometry import distance, wrap_angle
 from wheelchair_twin.pipeline.kernels import as_f64, kernel
-from wheelchair_twin.pipeline.perception.exact import fma, py_div, py_hypot
 from wheelchair_twin.twin.observation import Scan
 
 
@@ -156,11 +151,6 @@ class Features:
         return np.hypot(d[:, 0], d[:, 1])
 
 
-def wrap(a: float | np.ndarray) -> float | np.ndarray:
-    """Wrap angles to (−π, π]."""
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-
-
 def _beams(scan: Scan) -> tuple[np.ndarray, np.ndarray]:
     """The scan's ranges and angles as contiguous float64 arrays (one kernel signature)."""
     r = as_f64(scan.ranges).reshape(-1)
@@ -172,15 +162,45 @@ def _max_range(scan: Scan, params: FeatureParams) -> float:
     return float(scan.max_range if params.max_range is None else params.max_range)
 
 
-def _segment_args(scan: Scan, params: FeatureParams) -> tuple:
-    """Scalar arguments of :func:`_segment_kernel` after ``(r, ang)``."""
-    return (
-        float(scan.mount[0]), float(scan.mount[1]), float(params.min_range),
-        _max_range(scan, params), float(params.abd_lambda),
-        params.abd_sigma_k * params.sigma_r, int(params.max_nan_bridge),
-        float(params.split_threshold), int(params.min_points),
-        float(params.end_trim_k * params.sigma_r),
-    )
+class _SegmentArgs(NamedTuple):
+    """Settings of steps 1–2 (:func:`_segment_kernel`), from :class:`FeatureParams`."""
+
+    mount_x: float  # the laser origin in the chair frame (m)
+    mount_y: float
+    min_range: float  # valid returns: min_range ≤ r < max_range (m)
+    max_range: float
+    lam: float  # λ of the breakpoint detector (rad)
+    d_add: float  # abd_sigma_k · σ_r added to the breakpoint distance (m)
+    max_bridge: int  # most consecutive dropouts bridged inside a cluster
+    thr: float  # split threshold (m)
+    min_points: int  # fewest points of a segment
+    tol: float  # end_trim_k · σ_r: end points farther than this are trimmed (m)
+
+    @staticmethod
+    def of(scan: Scan, p: FeatureParams) -> _SegmentArgs:
+        return _SegmentArgs(
+            float(scan.mount[0]), float(scan.mount[1]), float(p.min_range),
+            _max_range(scan, p), float(p.abd_lambda), float(p.abd_sigma_k * p.sigma_r),
+            int(p.max_nan_bridge), float(p.split_threshold), int(p.min_points),
+            float(p.end_trim_k * p.sigma_r),
+        )
+
+
+class _LineArgs(NamedTuple):
+    """Settings of step 3 (:func:`_line_kernel`)."""
+
+    sigma_r: float  # range noise σ (m)
+    min_length: float  # shortest reported line (m)
+
+
+class _CornerArgs(NamedTuple):
+    """Settings of step 4 (:func:`_corner_kernel`)."""
+
+    ox: float  # the laser origin in the chair frame (m)
+    oy: float
+    max_gap: float  # largest gap between the adjacent ends of the two segments (m)
+    min_angle: float  # smallest acute angle between the two lines (rad)
+    max_dist: float  # largest distance of the intersection from either adjacent end (m)
 
 
 def clusters(scan: Scan, params: FeatureParams = FeatureParams()) -> tuple[np.ndarray, list]:
@@ -191,11 +211,9 @@ def clusters(scan: Scan, params: FeatureParams = FeatureParams()) -> tuple[np.nd
         ``(a, b)`` half-open ranges into ``idx``, one per cluster (any size).
     """
     r, ang = _beams(scan)
-    valid, idx, x, y = _valid_returns(r, ang, float(params.min_range), _max_range(scan, params))
-    starts, ends = _breakpoints(
-        r, ang, valid, idx, x, y, float(params.abd_lambda),
-        params.abd_sigma_k * params.sigma_r, int(params.max_nan_bridge),
-    )
+    sp = _SegmentArgs.of(scan, params)
+    valid, idx, x, y = _valid_returns(r, ang, sp.min_range, sp.max_range)
+    starts, ends = _breakpoints(r, ang, valid, idx, x, y, sp)
     return idx, list(zip(starts.tolist(), ends.tolist(), strict=True))
 
 
@@ -218,7 +236,7 @@ def segment_ranges(scan: Scan, params: FeatureParams = FeatureParams()):
     ``sums`` (``None`` for a scan without valid returns) fits any range of the points.
     """
     r, ang = _beams(scan)
-    _, idx, starts, ends, x, y, z, sa, sb = _segment_kernel(r, ang, *_segment_args(scan, params))
+    _, idx, starts, ends, x, y, z, sa, sb = _segment_kernel(r, ang, _SegmentArgs.of(scan, params))
     runs = list(zip(starts.tolist(), ends.tolist(), strict=True))
     segs = list(zip(sa.tolist(), sb.tolist(), strict=True))
     return idx, x, y, runs, segs, (_Sums(z) if idx.size else None)
@@ -232,15 +250,16 @@ def extract(scan: Scan, params: FeatureParams = FeatureParams()) -> Features:
     r, ang = _beams(scan)
     mx, my = float(scan.mount[0]), float(scan.mount[1])
     valid, idx, starts, ends_c, x, y, z, sa, sb = _segment_kernel(
-        r, ang, *_segment_args(scan, params)
+        r, ang, _SegmentArgs.of(scan, params)
     )
     xy, cluster = _beam_arrays(r.size, idx, x, y, starts, ends_c)
     rho, alpha, cov, ends, beams, npts = _line_kernel(
-        x, y, z, ang, idx, sa, sb, float(params.sigma_r), float(params.min_length)
+        x, y, z, ang, idx, sa, sb, _LineArgs(float(params.sigma_r), float(params.min_length))
     )
     corners, ccov, convex, clines = _corner_kernel(
-        rho, alpha, cov, ends, mx, my, float(params.corner_max_gap),
-        float(params.corner_min_angle), float(params.corner_max_dist),
+        rho, alpha, cov, ends, _CornerArgs(mx, my, float(params.corner_max_gap),
+                                           float(params.corner_min_angle),
+                                           float(params.corner_max_dist)),
     )
     return Features(
         t=float(scan.t),
@@ -259,9 +278,6 @@ def extract(scan: Scan, params: FeatureParams = FeatureParams()) -> Features:
         cluster=cluster,
         origin=np.array([mx, my]),
     )
-
-
-# ---------------------------------------------------------------- scalar helpers (kernels)
 
 
 # ---------------------------------------------------------------- step 1: clustering
@@ -293,10 +309,11 @@ def _valid_returns(r: np.ndarray, ang: np.ndarray, min_range: float, max_range: 
 @kernel
 def _breakpoints(
     r: np.ndarray, ang: np.ndarray, valid: np.ndarray, idx: np.ndarray, x: np.ndarray,
-    y: np.ndarray, lam: float, d_add: float, max_bridge: int,
+    y: np.ndarray, sp: _SegmentArgs,
 ):
     """Adaptive breakpoint test between consecutive valid returns (module docstring,
     step 1): ``(starts, ends)`` half-open cluster ranges into ``idx``."""
+    lam, d_add, max_bridge = sp.lam, sp.d_add, sp.max_bridge
     k = idx.size
     starts = np.empty(k, np.int64)
     ends = np.empty(k, np.int64)
@@ -312,10 +329,9 @@ def _breakpoints(
         i0, i1 = idx[j - 1], idx[j]
         dphi = abs(ang[i1] - ang[i0])
         brk = cnoret[i1] - cnoret[i0 + 1] > 0 or i1 - i0 - 1 > max_bridge or dphi >= lam
-        if not brk:
-            dmax = py_div(r[i0] * math.sin(dphi), math.sin(lam - dphi)) + d_add
-            dist = math.hypot(x[j] - x[j - 1], y[j] - y[j - 1])  # libm, as np.hypot
-            brk = not (dist <= dmax)
+        if not brk:  # 0 ≤ Δφ < λ: sin(λ − Δφ) > 0
+            dmax = r[i0] * math.sin(dphi) / math.sin(lam - dphi) + d_add
+            brk = not (distance(x[j] - x[j - 1], y[j] - y[j - 1]) <= dmax)
         if brk:
             ends[nc] = j
             nc += 1
@@ -404,7 +420,7 @@ def _split(
         x0, y0 = x[i], y[i]
         dx = x[j - 1] - x0
         dy = y[j - 1] - y0
-        nn = py_hypot(dx, dy)
+        nn = distance(dx, dy)
         k = i + 1
         dk = -1.0
         for q in range(i + 1, j - 1):
@@ -520,22 +536,19 @@ def _trim(
 
 
 @kernel
-def _segment_kernel(
-    r: np.ndarray, ang: np.ndarray, mount_x: float, mount_y: float, min_range: float,
-    max_range: float, lam: float, d_add: float, max_bridge: int, thr: float,
-    min_points: int, tol: float,
-):
+def _segment_kernel(r: np.ndarray, ang: np.ndarray, sp: _SegmentArgs):
     """Steps 1–2: ``(valid, idx, starts, ends, x, y, z, sa, sb)`` with ``x, y`` the
     chair-frame points of the valid beams ``idx``, ``starts/ends`` the clusters, ``z``
     their prefix sums and ``sa/sb`` the line ranges (half-open, into ``idx``)."""
-    valid, idx, xl, yl = _valid_returns(r, ang, min_range, max_range)
-    starts, ends = _breakpoints(r, ang, valid, idx, xl, yl, lam, d_add, max_bridge)
+    valid, idx, xl, yl = _valid_returns(r, ang, sp.min_range, sp.max_range)
+    starts, ends = _breakpoints(r, ang, valid, idx, xl, yl, sp)
+    thr, min_points, tol = sp.thr, sp.min_points, sp.tol
     k = idx.size
     x = np.empty(k)
     y = np.empty(k)
-    for j in range(k):  # r·cos φ + mount, as the numpy version rounded it
-        x[j] = r[idx[j]] * math.cos(ang[idx[j]]) + mount_x
-        y[j] = r[idx[j]] * math.sin(ang[idx[j]]) + mount_y
+    for j in range(k):  # the laser-frame points moved to the chair frame
+        x[j] = xl[j] + sp.mount_x
+        y[j] = yl[j] + sp.mount_y
     z = _prefix_sums(x, y)
     sa = np.empty(k, np.int64)
     sb = np.empty(k, np.int64)
@@ -562,94 +575,32 @@ def _segment_kernel(
 
 
 @kernel
-def _pairwise_block(v: np.ndarray, lo: int, hi: int) -> float:
-    """Sum of ``v[lo:hi]`` (at most 128 terms) as numpy's ``pairwise_sum`` rounds it:
-    sequential below 8 terms, else 8 interleaved accumulators then the rest."""
-    n = hi - lo
-    if n < 8:
-        res = 0.0
-        for i in range(lo, hi):
-            res += v[i]
-        return res
-    r0, r1, r2, r3 = v[lo], v[lo + 1], v[lo + 2], v[lo + 3]
-    r4, r5, r6, r7 = v[lo + 4], v[lo + 5], v[lo + 6], v[lo + 7]
-    i = lo + 8
-    while i < hi - n % 8:
-        r0 += v[i]
-        r1 += v[i + 1]
-        r2 += v[i + 2]
-        r3 += v[i + 3]
-        r4 += v[i + 4]
-        r5 += v[i + 5]
-        r6 += v[i + 6]
-        r7 += v[i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    for j in range(i, hi):
-        res += v[j]
-    return res
-
-
-@kernel
-def _pairwise_sum(v: np.ndarray, lo: int, hi: int) -> float:
-    """Sum of ``v[lo:hi]`` in numpy's pairwise order (the ``add`` reduction loop): blocks
-    of up to 128 terms (:func:`_pairwise_block`); above that the two halves (the first a
-    multiple of 8 long) summed separately and added. The recursion runs on an explicit
-    stack (post-order)."""
-    if hi - lo <= 128:
-        return _pairwise_block(v, lo, hi)
-    frames = np.empty((64, 3), np.int64)  # (lo, hi, halves already pushed)
-    vals = np.empty(64)
-    nf, nv = 1, 0
-    frames[0, 0], frames[0, 1], frames[0, 2] = lo, hi, 0
-    while nf:
-        nf -= 1
-        a, b, done = frames[nf, 0], frames[nf, 1], frames[nf, 2]
-        if done:
-            nv -= 1
-            vals[nv - 1] = vals[nv - 1] + vals[nv]
-            continue
-        if b - a <= 128:
-            vals[nv] = _pairwise_block(v, a, b)
-            nv += 1
-            continue
-        n2 = (b - a) // 2
-        n2 -= n2 % 8
-        frames[nf, 0], frames[nf, 1], frames[nf, 2] = a, b, 1
-        frames[nf + 1, 0], frames[nf + 1, 1], frames[nf + 1, 2] = a + n2, b, 0
-        frames[nf + 2, 0], frames[nf + 2, 1], frames[nf + 2, 2] = a, a + n2, 0
-        nf += 3
-    return vals[0]
-
-
-@kernel
 def _line_cov(
     x: np.ndarray, y: np.ndarray, ang: np.ndarray, idx: np.ndarray, a: int, b: int,
-    al: float, sigma_r: float, buf: np.ndarray, out: np.ndarray,
+    al: float, sigma_r: float, out: np.ndarray,
 ) -> None:
     """Σ_ρα = A⁻¹ B A⁻¹ of the line α through points ``a..b-1`` into ``out`` (2, 2)
-    (module docstring, step 3); ``buf`` (5, n) is scratch space."""
+    (module docstring, step 3): with ``J_i = (−1, s_i)``, ``A = Σ J_iᵀ J_i =
+    [[n, −Σs], [−Σs, Σs²]]`` and ``B = Σ w_i J_iᵀ J_i``, ``w_i = σ_r² (n·d_i)²``."""
     cl, sl = math.cos(al), math.sin(al)
+    s1 = s2 = w0 = w1 = w2 = 0.0
     for k in range(a, b):
-        s = cl * y[k] - sl * x[k]
-        c = cl * math.cos(ang[idx[k]]) + sl * math.sin(ang[idx[k]])
+        s = cl * y[k] - sl * x[k]  # position along the line, t·p
+        c = cl * math.cos(ang[idx[k]]) + sl * math.sin(ang[idx[k]])  # n·d, d the beam
         w = (sigma_r * c) * (sigma_r * c)
-        ws = w * s
-        buf[0, k], buf[1, k], buf[2, k], buf[3, k], buf[4, k] = s, s * s, w, ws, ws * s
-    # sums as np.add.reduceat rounds them: the first term plus the pairwise sum of the rest
-    s1 = buf[0, a] + _pairwise_sum(buf[0], a + 1, b)
-    s2 = buf[1, a] + _pairwise_sum(buf[1], a + 1, b)
-    w0 = buf[2, a] + _pairwise_sum(buf[2], a + 1, b)
-    w1 = buf[3, a] + _pairwise_sum(buf[3], a + 1, b)
-    w2 = buf[4, a] + _pairwise_sum(buf[4], a + 1, b)
+        s1 += s
+        s2 += s * s
+        w0 += w
+        w1 += w * s
+        w2 += w * s * s
     n = b - a
-    det = n * s2 - s1 * s1
-    i00, i01, i11 = py_div(s2, det), py_div(s1, det), py_div(n, det)
-    t00 = i00 * w0 - i01 * w1
+    det = n * s2 - s1 * s1  # n² var(s) > 0: the points span at least min_length
+    i00, i01, i11 = s2 / det, s1 / det, n / det  # A⁻¹
+    t00 = i00 * w0 - i01 * w1  # T = A⁻¹ B
     t01 = -i00 * w1 + i01 * w2
     t10 = i01 * w0 - i11 * w1
     t11 = -i01 * w1 + i11 * w2
-    out[0, 0] = t00 * i00 + t01 * i01
+    out[0, 0] = t00 * i00 + t01 * i01  # T A⁻¹
     out[0, 1] = out[1, 0] = t10 * i00 + t11 * i01
     out[1, 1] = t10 * i01 + t11 * i11
 
@@ -657,7 +608,7 @@ def _line_cov(
 @kernel
 def _line_kernel(
     x: np.ndarray, y: np.ndarray, z: np.ndarray, ang: np.ndarray, idx: np.ndarray,
-    sa: np.ndarray, sb: np.ndarray, sigma_r: float, min_length: float,
+    sa: np.ndarray, sb: np.ndarray, lp: _LineArgs,
 ):
     """Step 3: TLS fit, endpoints projected onto the line, the ``min_length`` filter and
     the covariance of each range: ``(rho, alpha, cov, ends, beams, npoints)``."""
@@ -668,7 +619,6 @@ def _line_kernel(
     ends = np.empty((m0, 2, 2))
     beams = np.empty((m0, 2), np.int64)
     npts = np.empty(m0, np.int64)
-    buf = np.empty((5, x.size))
     m = 0
     for i in range(m0):
         a, b = sa[i], sb[i]
@@ -678,12 +628,12 @@ def _line_kernel(
         e1 = x[b - 1] * c_ + y[b - 1] * s_ - r_
         q0, q1 = x[a] - e0 * c_, y[a] - e0 * s_
         q2, q3 = x[b - 1] - e1 * c_, y[b - 1] - e1 * s_
-        if py_hypot(q2 - q0, q3 - q1) < min_length:
+        if distance(q2 - q0, q3 - q1) < lp.min_length:
             continue
         rho[m] = r_
-        alpha[m] = math.pi - (math.pi - a_) % (2.0 * math.pi)  # wrap(), as np.mod rounds
+        alpha[m] = wrap_angle(a_)
         ends[m, 0, 0], ends[m, 0, 1], ends[m, 1, 0], ends[m, 1, 1] = q0, q1, q2, q3
-        _line_cov(x, y, ang, idx, a, b, a_, sigma_r, buf, cov[m])
+        _line_cov(x, y, ang, idx, a, b, a_, lp.sigma_r, cov[m])
         beams[m, 0], beams[m, 1] = idx[a], idx[b - 1]
         npts[m] = b - a
         m += 1
@@ -699,57 +649,56 @@ def _corner_cov(
     c1: float, s1: float, c2: float, s2: float, det: float, tc1: float, tc2: float,
     cov1: np.ndarray, cov2: np.ndarray, out: np.ndarray,
 ) -> None:
-    """``J blkdiag(Σ1, Σ2) Jᵀ`` (symmetrised) into ``out`` (2, 2), with
-    ``J = A⁻¹ [[1, −t1·c, 0, 0], [0, 0, 1, −t2·c]]``, ``A = [[c1, s1], [c2, s2]]``.
-
-    The products are summed as numpy's ``J @ C @ J.T`` did (OpenBLAS ``dgemm``: one fused
-    multiply-add per term, in index order; the zero blocks add nothing), so the result is
-    the same to the bit."""
-    j0 = (s2 / det, -s1 / det)  # rows of A⁻¹, then J = [a, −a·t1c, b, −b·t2c] per row
-    j1 = (-c2 / det, c1 / det)
-    J = ((j0[0], j0[0] * -tc1, j0[1], j0[1] * -tc2), (j1[0], j1[0] * -tc1, j1[1], j1[1] * -tc2))
+    """``J blkdiag(Σ1, Σ2) Jᵀ`` (symmetrised) into ``out`` (2, 2), the covariance of the
+    intersection c of the lines (ρ1, α1), (ρ2, α2). Line i holds ``n_i·c = ρ_i``; its
+    differential ``n_i·dc = dρ_i − (t_i·c) dα_i`` (``t_i = (−s_i, c_i)`` the tangent, ``tc_i
+    = t_i·c``) gives, with ``A = [[c1, s1], [c2, s2]]`` (rows n_i),
+    ``J = ∂c/∂(ρ1, α1, ρ2, α2) = A⁻¹ [[1, −tc1, 0, 0], [0, 0, 1, −tc2]]``."""
+    a00, a01 = s2 / det, -s1 / det  # A⁻¹
+    a10, a11 = -c2 / det, c1 / det
+    # J = [[a00, −a00·t1, a01, −a01·t2], [a10, −a10·t1, a11, −a11·t2]]: its blocks J1, J2
+    # act on Σ1 and Σ2, so J C Jᵀ = J1 Σ1 J1ᵀ + J2 Σ2 J2ᵀ
+    j1 = ((a00, -a00 * tc1), (a10, -a10 * tc1))
+    j2 = ((a01, -a01 * tc2), (a11, -a11 * tc2))
     for r in range(2):
-        jr = J[r]
-        # T = J C: columns 0, 1 from Σ1 (J entries 0, 1), columns 2, 3 from Σ2 (entries 2, 3)
-        t0 = fma(jr[1], cov1[1, 0], jr[0] * cov1[0, 0])
-        t1 = fma(jr[1], cov1[1, 1], jr[0] * cov1[0, 1])
-        t2 = fma(jr[3], cov2[1, 0], jr[2] * cov2[0, 0])
-        t3 = fma(jr[3], cov2[1, 1], jr[2] * cov2[0, 1])
         for q in range(2):
-            jq = J[q]
-            out[r, q] = fma(t3, jq[3], fma(t2, jq[2], fma(t1, jq[1], t0 * jq[0])))
+            v = 0.0
+            for i in range(2):
+                for k in range(2):
+                    v += j1[r][i] * cov1[i, k] * j1[q][k] + j2[r][i] * cov2[i, k] * j2[q][k]
+            out[r, q] = v
     off = 0.5 * (out[0, 1] + out[1, 0])
     out[0, 1] = out[1, 0] = off
 
 
 @kernel
 def _corner_kernel(
-    rho: np.ndarray, alpha: np.ndarray, cov: np.ndarray, ends: np.ndarray, ox: float,
-    oy: float, max_gap: float, min_angle: float, max_dist: float,
+    rho: np.ndarray, alpha: np.ndarray, cov: np.ndarray, ends: np.ndarray, cp: _CornerArgs,
 ):
     """Step 4, corners between consecutive segments: ``(corners, cov, convex, lines)``."""
+    ox, oy, max_gap, max_dist = cp.ox, cp.oy, cp.max_gap, cp.max_dist
     m = rho.size
     nc = max(m - 1, 0)
     pts = np.empty((nc, 2))
     ccov = np.empty((nc, 2, 2))
     convex = np.empty(nc, np.bool_)
     lines = np.empty((nc, 2), np.int64)
-    smin = math.sin(min_angle)
+    smin = math.sin(cp.min_angle)
     k = 0
     for i in range(m - 1):
         j = i + 1
-        if py_hypot(ends[j, 0, 0] - ends[i, 1, 0], ends[j, 0, 1] - ends[i, 1, 1]) > max_gap:
+        if distance(ends[j, 0, 0] - ends[i, 1, 0], ends[j, 0, 1] - ends[i, 1, 1]) > max_gap:
             continue
         c1, s1 = math.cos(alpha[i]), math.sin(alpha[i])
         c2, s2 = math.cos(alpha[j]), math.sin(alpha[j])
         det = c1 * s2 - s1 * c2  # sine of the angle between the normals
-        if abs(det) < smin:
+        if abs(det) < smin or det == 0.0:  # too shallow an angle, or parallel
             continue
-        cx = py_div(rho[i] * s2 - rho[j] * s1, det)
-        cy = py_div(c1 * rho[j] - c2 * rho[i], det)
+        cx = (rho[i] * s2 - rho[j] * s1) / det
+        cy = (c1 * rho[j] - c2 * rho[i]) / det
         if (
-            py_hypot(cx - ends[i, 1, 0], cy - ends[i, 1, 1]) > max_dist
-            or py_hypot(cx - ends[j, 0, 0], cy - ends[j, 0, 1]) > max_dist
+            distance(cx - ends[i, 1, 0], cy - ends[i, 1, 1]) > max_dist
+            or distance(cx - ends[j, 0, 0], cy - ends[j, 0, 1]) > max_dist
         ):
             continue
         tc1 = -s1 * cx + c1 * cy

@@ -53,7 +53,7 @@ with the line corrections.
 **Kernels.** A scan is ~20 measurements on a state of a few dozen to a few hundred
 entries: in numpy each measurement was a dozen small-array calls (≈25 µs of call
 overhead for a few hundred flops). The numeric hot path is therefore in numba kernels
-(:func:`pipeline.kernels.kernel`: cached, no ``fastmath``, deterministic) in this module:
+(:func:`pipeline.kernels.kernel`: cached, IEEE arithmetic, deterministic) in this module:
 :func:`_predict` (eq. 2 and ``F P Fᵀ + G Q Gᵀ``) and :func:`_scan`, one call per scan:
 the measurements (:func:`_measurements`), the doorway update, the association
 (:func:`_associate`), the sequential updates (:func:`_kalman`, with the models
@@ -61,16 +61,25 @@ the measurements (:func:`_measurements`), the doorway update, the association
 symmetrisation (only the upper triangle of P is updated during a scan, then mirrored:
 half the O(n²) work per measurement). They work in place on the state buffers;
 :class:`Slam` keeps the bookkeeping (feature kinds, buffer growth) and the secondary
-map, whose intervals :func:`_scan` computes and Python merges.
+map, whose intervals :func:`_scan` computes and Python merges. The settings reach the
+kernels as two records built once by :class:`Slam` (:class:`_Noise` for the prediction,
+:class:`_Gates` for the correction), a scan's features as one (:class:`_Observed`), and
+the H blocks and scratch rows of the updates as one (:class:`_Work`).
+
+The dense textbook form of the same filter (``K = P Hᵀ S⁻¹`` and the Joseph update on
+the full matrices) is ``tests/support/dense_ekf.py``, against which the tests check these
+kernels on random states.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.stats import chi2
+from wheelchair_twin.pipeline.geometry import distance, wrap_angle
 from wheelchair_twin.pipeline.kernels import as_f64, kernel
 from wheelchair_twin.pipeline.perception.doorway import Doorway
 from wheelchair_twin.pipeline.perception.features import Features
@@ -139,20 +148,70 @@ class SlamParams:
         return tuple(d[i] if given[i] is None else float(given[i]) for i in range(5))
 
 
+# ====================================================================== kernel records
+
+
+class _Noise(NamedTuple):
+    """Process noise of :func:`_predict` (module docstring, "Predict")."""
+
+    sigma_u0: float  # σ_u = σ_u0 + k_u |u| (m/s)
+    k_u: float
+    sigma_w0: float  # σ_ω = σ_ω0 + k_ω |ω| + k_uω |u| (rad/s)
+    k_w: float
+    k_uw: float
+    floor_x2: float  # pose floor variances per 0.1 s (m², m², rad²)
+    floor_y2: float
+    floor_psi2: float
+
+
+class _Gates(NamedTuple):
+    """Settings of :func:`_scan`: the measurement floors (variances) and the χ² gates."""
+
+    min_line_length: float  # shortest segment used as a line measurement (m)
+    line_rho2: float  # floors added to a line's (ρ, α) variances
+    line_alpha2: float
+    corner2: float  # floor added to a corner's x and y variances
+    door2: float  # floor added to the doorway's x and y variances
+    gate: float  # d² of the association gate
+    new_gate: float  # d² beyond which an unmatched measurement is a new feature
+
+
+class _Observed(NamedTuple):
+    """One scan's features (:class:`Features`) as the kernels read them."""
+
+    rho: np.ndarray  # (m,) lines ρ
+    alpha: np.ndarray  # (m,) lines α
+    line_cov: np.ndarray  # (m, 2, 2)
+    ends: np.ndarray  # (m, 2, 2) segment end points
+    corners: np.ndarray  # (c, 2)
+    corner_cov: np.ndarray  # (c, 2, 2)
+    corner_lines: np.ndarray  # (c, 2) the lines meeting at each corner
+
+
+class _Measurements(NamedTuple):
+    """The measurements used (:func:`_measurements`), lines first."""
+
+    kind: np.ndarray  # (m,) LINE or CORNER
+    z: np.ndarray  # (m, 2) (ρ, α) or (R, β)
+    R: np.ndarray  # (m, 2, 2) their covariances
+    seg: np.ndarray  # (m, 2, 2) a line's segment end points (zeros for a corner)
+
+
+class _Work(NamedTuple):
+    """The H blocks of the measurement at hand and scratch rows of the update."""
+
+    Hv: np.ndarray  # (2, 3) ∂h/∂pose
+    Hf: np.ndarray  # (2, 2) ∂h/∂feature
+    M: np.ndarray  # (2, ≥ n) P Hᵀ (stored transposed), then the gain K
+    A: np.ndarray  # (2, ≥ n) S Kᵀ/2 − Mᵀ
+
+
 # ====================================================================== kernels
-# Index of the constants vector ``c`` of :func:`_scan` (built once by :class:`Slam`).
-_C_MINLEN, _C_FR2, _C_FA2, _C_CF2, _C_DF2, _C_GATE, _C_NEW = range(7)
-
-
-@kernel
-def _wrap(a: float) -> float:
-    """Angle wrapped to (−π, π]."""
-    return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
 @kernel
 def _predict(x: np.ndarray, P: np.ndarray, n: int, u: float, w: float, dt: float,
-             noise: np.ndarray, floor2: np.ndarray) -> None:
+             q: _Noise) -> None:
     """Eq. 2 on the pose and ``P ← F P Fᵀ + G Q Gᵀ + Q_floor`` on the first n entries.
 
     F is the identity but for ``F[0, 2]``, ``F[1, 2]``, so ``F P Fᵀ`` is two row and two
@@ -163,7 +222,7 @@ def _predict(x: np.ndarray, P: np.ndarray, n: int, u: float, w: float, dt: float
     c, s = math.cos(pm), math.sin(pm)
     x[0] = px + u * dt * c
     x[1] = py + u * dt * s
-    x[2] = _wrap(psi + w * dt)
+    x[2] = wrap_angle(psi + w * dt)
     f02, f12 = -u * dt * s, u * dt * c
     for j in range(n):  # F P
         P[0, j] += f02 * P[2, j]
@@ -172,9 +231,10 @@ def _predict(x: np.ndarray, P: np.ndarray, n: int, u: float, w: float, dt: float
         P[i, 0] += f02 * P[i, 2]
         P[i, 1] += f12 * P[i, 2]
     Gt = _mat((dt * c, dt * s, 0.0), (-0.5 * u * dt * dt * s, 0.5 * u * dt * dt * c, dt))
-    su = noise[0] + noise[1] * abs(u)
-    sw = noise[2] + noise[3] * abs(w) + noise[4] * abs(u)
+    su = q.sigma_u0 + q.k_u * abs(u)
+    sw = q.sigma_w0 + q.k_w * abs(w) + q.k_uw * abs(u)
     qu, qw = su * su, sw * sw
+    floor2 = (q.floor_x2, q.floor_y2, q.floor_psi2)
     for a in range(3):
         for b in range(3):
             P[a, b] += Gt[0, a] * qu * Gt[0, b] + Gt[1, a] * qw * Gt[1, b]
@@ -217,7 +277,7 @@ def _h_line(x: np.ndarray, k: int, Hv: np.ndarray, Hf: np.ndarray) -> tuple[floa
     Hv[1, 0], Hv[1, 1], Hv[1, 2] = 0.0, 0.0, -1.0
     Hf[0, 0], Hf[0, 1] = sg, sg * (x[0] * sa - x[1] * ca)
     Hf[1, 0], Hf[1, 1] = 0.0, 1.0
-    return rho, _wrap(al)
+    return rho, wrap_angle(al)
 
 
 @kernel
@@ -231,15 +291,16 @@ def _h_point(x: np.ndarray, k: int, Hv: np.ndarray, Hf: np.ndarray) -> tuple[flo
     Hf[1, 0], Hf[1, 1] = -dy / q, dx / q
     Hv[0, 0], Hv[0, 1], Hv[0, 2] = -dx / R, -dy / R, 0.0
     Hv[1, 0], Hv[1, 1], Hv[1, 2] = dy / q, -dx / q, -1.0
-    return R, _wrap(math.atan2(dy, dx) - x[2])
+    return R, wrap_angle(math.atan2(dy, dx) - x[2])
 
 
 @kernel
-def _h(kind: int, x: np.ndarray, k: int, Hv: np.ndarray, Hf: np.ndarray) -> tuple[float, float]:
-    """The measurement model of a feature kind (line: eq. 5, corner: eq. 4)."""
+def _h(kind: int, x: np.ndarray, k: int, ws: _Work) -> tuple[float, float]:
+    """The measurement model of a feature kind (line: eq. 5, corner: eq. 4), its H blocks
+    into ``ws``."""
     if kind == LINE:
-        return _h_line(x, k, Hv, Hf)
-    return _h_point(x, k, Hv, Hf)
+        return _h_line(x, k, ws.Hv, ws.Hf)
+    return _h_point(x, k, ws.Hv, ws.Hf)
 
 
 @kernel
@@ -285,11 +346,11 @@ def _hph(P: np.ndarray, k: int, Hv: np.ndarray, Hf: np.ndarray, S: np.ndarray) -
 
 @kernel
 def _associate(x: np.ndarray, P: np.ndarray, kinds: np.ndarray, nf: int, kind: int,
-               mk: np.ndarray, Z: np.ndarray, Rm: np.ndarray, best: np.ndarray,
-               d2: np.ndarray) -> None:
+               zs: _Measurements, ws: _Work, best: np.ndarray, d2: np.ndarray) -> None:
     """Nearest neighbour (Mahalanobis d², first minimum) of each measurement of a kind
     among the map features of that kind, all predicted at the same state: the feature's
     slot into ``best``, its d² into ``d2`` (left at −1, ∞ when the map has none)."""
+    mk, Z, Rm = zs.kind, zs.z, zs.R
     nk = 0
     for i in range(nf):
         nk += kinds[i] == kind
@@ -298,28 +359,26 @@ def _associate(x: np.ndarray, P: np.ndarray, kinds: np.ndarray, nf: int, kind: i
     slots = np.empty(nk, np.int64)
     h = np.empty((nk, 2))
     S = np.empty((nk, 2, 2))
-    Hv = np.empty((2, 3))
-    Hf = np.empty((2, 2))
     j = 0
     for i in range(nf):
         if kinds[i] == kind:
             k = 5 + 2 * i
             slots[j] = k
-            h[j, 0], h[j, 1] = _h(kind, x, k, Hv, Hf)
-            _hph(P, k, Hv, Hf, S[j])
+            h[j, 0], h[j, 1] = _h(kind, x, k, ws)
+            _hph(P, k, ws.Hv, ws.Hf, S[j])
             j += 1
     for m in range(mk.size):
         if mk[m] != kind:
             continue
         for j in range(nk):
             n0 = Z[m, 0] - h[j, 0]
-            n1 = _wrap(Z[m, 1] - h[j, 1])
+            n1 = wrap_angle(Z[m, 1] - h[j, 1])
             s00 = S[j, 0, 0] + Rm[m, 0, 0]
             s01 = S[j, 0, 1] + Rm[m, 0, 1]
             s10 = S[j, 1, 0] + Rm[m, 1, 0]
             s11 = S[j, 1, 1] + Rm[m, 1, 1]
-            det = s00 * s11 - s01 * s10
-            d = (s11 * n0 ** 2 - 2 * s01 * n0 * n1 + s00 * n1 ** 2) / det
+            det = s00 * s11 - s01 * s10  # > 0: R is positive definite
+            d = (s11 * n0 * n0 - 2 * s01 * n0 * n1 + s00 * n1 * n1) / det
             if math.isnan(d):  # as numpy's argmin: the first nan wins
                 best[m], d2[m] = slots[j], d
                 break
@@ -329,16 +388,16 @@ def _associate(x: np.ndarray, P: np.ndarray, kinds: np.ndarray, nf: int, kind: i
 
 @kernel
 def _kalman(x: np.ndarray, P: np.ndarray, n: int, k: int, z: np.ndarray, R: np.ndarray,
-            h0: float, h1: float, Hv: np.ndarray, Hf: np.ndarray, gate: float,
-            M: np.ndarray, A: np.ndarray) -> bool:
+            h: tuple[float, float], ws: _Work, gate: float) -> bool:
     """One sequential EKF update with the measurement z (covariance R) of slot k, the
-    model's prediction (h0, h1) and H blocks; gated on its d². Joseph form for the sparse
-    H: ``P + K S Kᵀ − K Mᵀ − M Kᵀ = P + T + Tᵀ`` with ``M = P Hᵀ``, ``T = K (S Kᵀ/2 − Mᵀ)``,
-    so P stays symmetric positive semi-definite for any K. O(n²/2): P is read and
-    updated on its upper triangle only (:func:`_scan` mirrors it); M, A are (2, ≥n)
-    scratch."""
-    nu0 = z[0] - h0
-    nu1 = _wrap(z[1] - h1)
+    model's prediction h and H blocks (``ws.Hv``, ``ws.Hf``); gated on its d². Joseph form
+    for the sparse H: ``P + K S Kᵀ − K Mᵀ − M Kᵀ = P + T + Tᵀ`` with ``M = P Hᵀ``,
+    ``T = K (S Kᵀ/2 − Mᵀ)``, so P stays symmetric positive semi-definite for any K.
+    O(n²/2): P is read and updated on its upper triangle only (:func:`_scan` mirrors it);
+    ``ws.M``, ``ws.A`` are (2, ≥n) scratch."""
+    Hv, Hf, M, A = ws.Hv, ws.Hf, ws.M, ws.A
+    nu0 = z[0] - h[0]
+    nu1 = wrap_angle(z[1] - h[1])
     for i in range(n):  # M = P Hᵀ, pose and feature columns only (stored as Mᵀ)
         p0, p1, p2 = _up(P, i, 0), _up(P, i, 1), _up(P, i, 2)
         pk0, pk1 = _up(P, i, k), _up(P, i, k + 1)
@@ -364,7 +423,7 @@ def _kalman(x: np.ndarray, P: np.ndarray, n: int, k: int, z: np.ndarray, R: np.n
         A[0, i] = 0.5 * (S[0, 0] * k0 + S[0, 1] * k1) - m0
         A[1, i] = 0.5 * (S[1, 0] * k0 + S[1, 1] * k1) - m1
         M[0, i], M[1, i] = k0, k1
-    x[2] = _wrap(x[2])
+    x[2] = wrap_angle(x[2])
     for i in range(n):  # P += T + Tᵀ, T[i, j] = K[i] · A[j], on the upper triangle
         ki0, ki1, ai0, ai1 = M[0, i], M[1, i], A[0, i], A[1, i]
         # views from the diagonal on, indexed from 0: LLVM drops the negative-index
@@ -394,7 +453,7 @@ def _add(x: np.ndarray, P: np.ndarray, n: int, kind: int, z: np.ndarray,
                 Gv[0, j] = -Gv[0, j]
             for j in range(2):
                 Gz[0, j] = -Gz[0, j]
-        x[n], x[n + 1] = r, _wrap(a)
+        x[n], x[n + 1] = r, wrap_angle(a)
     else:
         rr = z[0]
         x[n], x[n + 1] = px + rr * ca, py + rr * sa
@@ -435,106 +494,100 @@ def _mirror(P: np.ndarray, n: int) -> None:
 
 
 @kernel
-def _measurements(rho: np.ndarray, alpha: np.ndarray, line_cov: np.ndarray,
-                  ends: np.ndarray, corners: np.ndarray, corner_cov: np.ndarray,
-                  corner_lines: np.ndarray, c: np.ndarray):
-    """(kind, z, R, segment) of the features worth using, lines first: lines at least
-    ``min_line_length`` long (R with the line floor), corners of two such lines in polar
-    form (R with the corner floor, converted by its Jacobian)."""
+def _measurements(f: _Observed, g: _Gates) -> _Measurements:
+    """The features worth using, lines first: lines at least ``min_line_length`` long (R
+    with the line floor), corners of two such lines in polar form (R with the corner
+    floor, converted by its Jacobian)."""
+    rho, alpha, line_cov, ends = f.rho, f.alpha, f.line_cov, f.ends
+    corners, corner_cov, corner_lines = f.corners, f.corner_cov, f.corner_lines
     nl, ncor = rho.size, corners.shape[0]
     lengths = np.empty(nl)
     for i in range(nl):
-        lengths[i] = math.hypot(ends[i, 1, 0] - ends[i, 0, 0], ends[i, 1, 1] - ends[i, 0, 1])
+        lengths[i] = distance(ends[i, 1, 0] - ends[i, 0, 0], ends[i, 1, 1] - ends[i, 0, 1])
     mk = np.empty(nl + ncor, np.int64)
     Z = np.empty((nl + ncor, 2))
     Rm = np.empty((nl + ncor, 2, 2))
     seg = np.zeros((nl + ncor, 2, 2))
     m = 0
     for i in range(nl):
-        if lengths[i] >= c[_C_MINLEN]:
+        if lengths[i] >= g.min_line_length:
             mk[m], Z[m, 0], Z[m, 1] = LINE, rho[i], alpha[i]
             for a in range(2):  # element loops: array setitem compiles slowly
                 for b in range(2):
                     Rm[m, a, b] = line_cov[i, a, b]
                     seg[m, a, b] = ends[i, a, b]
-            Rm[m, 0, 0] += c[_C_FR2]
-            Rm[m, 1, 1] += c[_C_FA2]
+            Rm[m, 0, 0] += g.line_rho2
+            Rm[m, 1, 1] += g.line_alpha2
             m += 1
     C = np.empty((2, 2))
     for i in range(ncor):
-        if min(lengths[corner_lines[i, 0]], lengths[corner_lines[i, 1]]) < c[_C_MINLEN]:
+        if min(lengths[corner_lines[i, 0]], lengths[corner_lines[i, 1]]) < g.min_line_length:
             continue
         for a in range(2):
             for b in range(2):
                 C[a, b] = corner_cov[i, a, b]
-        C[0, 0] += c[_C_CF2]
-        C[1, 1] += c[_C_CF2]
+        C[0, 0] += g.corner2
+        C[1, 1] += g.corner2
         mk[m] = CORNER
         _polar(corners[i, 0], corners[i, 1], C, Z[m], Rm[m])
         m += 1
-    return mk[:m], Z[:m], Rm[:m], seg[:m]
+    return _Measurements(mk[:m], Z[:m], Rm[:m], seg[:m])
 
 
 @kernel
-def _scan(x: np.ndarray, P: np.ndarray, n: int, kinds: np.ndarray, rho: np.ndarray,
-          alpha: np.ndarray, line_cov: np.ndarray, ends: np.ndarray, corners: np.ndarray,
-          corner_cov: np.ndarray, corner_lines: np.ndarray, door_z: np.ndarray,
-          door_cov: np.ndarray, has_door: bool, c: np.ndarray, init_only: bool):
+def _scan(x: np.ndarray, P: np.ndarray, n: int, kinds: np.ndarray, f: _Observed,
+          door_z: np.ndarray, door_cov: np.ndarray, has_door: bool, g: _Gates,
+          init_only: bool):
     """One scan's correction (§II-D), in place on x, P (capacity for every measurement to
-    become a feature) and kinds: the doorway update, the association of the whole scan,
-    then the measurements one at a time — matched ones relinearised and gated again,
-    far ones added. P must be symmetric on entry; during the scan only its upper triangle
-    is read and updated, and it is mirrored at the end (the symmetrisation: P exactly
-    symmetric). With ``init_only`` (SLAM's start) every measurement is a new feature.
+    become a feature) and kinds: the doorway update (``door_z``, ``door_cov`` when
+    ``has_door``), the association of the whole scan, then the measurements one at a
+    time — matched ones relinearised and gated again, far ones added. P must be
+    symmetric on entry; during the scan only its upper triangle is read and updated, and
+    it is mirrored at the end (the symmetrisation: P exactly symmetric). With
+    ``init_only`` (SLAM's start) every measurement is a new feature.
 
     Returns (n, kind, action, slot, interval) per used measurement: action 1 updated
     slot, 2 added at slot, 0 neither; interval the tangent coordinates of a line's
     segment after its update (for the secondary map).
     """
-    g, gnew = c[_C_GATE], c[_C_NEW]
-    Hv = np.empty((2, 3))
-    Hf = np.empty((2, 2))
-    M = np.empty((2, x.size))
-    A = np.empty((2, x.size))
+    ws = _Work(np.empty((2, 3)), np.empty((2, 2)), np.empty((2, x.size)),
+               np.empty((2, x.size)))
     if has_door:
         z = np.empty(2)
         R = np.empty((2, 2))
         C = np.empty((2, 2))
-        C[0, 0], C[0, 1] = door_cov[0, 0] + c[_C_DF2], door_cov[0, 1]
-        C[1, 0], C[1, 1] = door_cov[1, 0], door_cov[1, 1] + c[_C_DF2]
+        C[0, 0], C[0, 1] = door_cov[0, 0] + g.door2, door_cov[0, 1]
+        C[1, 0], C[1, 1] = door_cov[1, 0], door_cov[1, 1] + g.door2
         _polar(door_z[0], door_z[1], C, z, R)
-        h0, h1 = _h_point(x, 3, Hv, Hf)
-        _kalman(x, P, n, 3, z, R, h0, h1, Hv, Hf, g, M, A)
-    mk, Z, Rm, seg = _measurements(rho, alpha, line_cov, ends, corners, corner_cov,
-                                   corner_lines, c)
-    m = mk.size
+        _kalman(x, P, n, 3, z, R, _h_point(x, 3, ws.Hv, ws.Hf), ws, g.gate)
+    zs = _measurements(f, g)
+    m = zs.kind.size
     nf = (n - 5) // 2
     best = np.empty(m, np.int64)
     d2 = np.empty(m)
     for i in range(m):
         best[i], d2[i] = -1, np.inf
     if not init_only:
-        _associate(x, P, kinds, nf, LINE, mk, Z, Rm, best, d2)
-        _associate(x, P, kinds, nf, CORNER, mk, Z, Rm, best, d2)
+        _associate(x, P, kinds, nf, LINE, zs, ws, best, d2)
+        _associate(x, P, kinds, nf, CORNER, zs, ws, best, d2)
     act = np.zeros(m, np.int64)
     slot = np.zeros(m, np.int64)
     iv = np.zeros((m, 2))
     for i in range(m):
-        kind = mk[i]
-        if d2[i] <= g:
+        kind = zs.kind[i]
+        if d2[i] <= g.gate:
             k = best[i]
-            h0, h1 = _h(kind, x, k, Hv, Hf)
-            if _kalman(x, P, n, k, Z[i], Rm[i], h0, h1, Hv, Hf, g, M, A):
+            if _kalman(x, P, n, k, zs.z[i], zs.R[i], _h(kind, x, k, ws), ws, g.gate):
                 act[i], slot[i] = 1, k
-        elif d2[i] > gnew:
-            _add(x, P, n, kind, Z[i], Rm[i])
+        elif d2[i] > g.new_gate:
+            _add(x, P, n, kind, zs.z[i], zs.R[i])
             kinds[(n - 5) // 2] = kind
             act[i], slot[i] = 2, n
             n += 2
         if act[i] and kind == LINE:
-            iv[i, 0], iv[i, 1] = _tangent_interval(x, slot[i], seg[i])
+            iv[i, 0], iv[i, 1] = _tangent_interval(x, slot[i], zs.seg[i])
     _mirror(P, n)
-    return n, mk, act, slot, iv
+    return n, zs.kind, act, slot, iv
 
 
 # ====================================================================== the filter
@@ -544,13 +597,14 @@ class Slam:
 
     def __init__(self, params: SlamParams | None = None) -> None:
         self.p = params or SlamParams()
-        self._noise = np.array(self.p.noise(), float)
-        self._floor2 = np.square(np.array(self.p.pose_floor, float))
-        self._g = float(chi2.ppf(self.p.gate, 2))
-        self._gnew = float(chi2.ppf(self.p.new_gate, 2))
-        fr, fa = self.p.line_floor
-        self._c = np.array([self.p.min_line_length, fr * fr, fa * fa, self.p.corner_floor**2,
-                            self.p.door_floor**2, self._g, self._gnew])
+        fx, fy, fpsi = (float(v) for v in self.p.pose_floor)
+        self._noise = _Noise(*(float(v) for v in self.p.noise()), fx * fx, fy * fy,
+                             fpsi * fpsi)
+        fr, fa = (float(v) for v in self.p.line_floor)
+        self._gates = _Gates(float(self.p.min_line_length), fr * fr, fa * fa,
+                             float(self.p.corner_floor) ** 2, float(self.p.door_floor) ** 2,
+                             float(chi2.ppf(self.p.gate, 2)),
+                             float(chi2.ppf(self.p.new_gate, 2)))
         cap = 5 + 2 * self.p.capacity
         self._x = np.zeros(cap)
         self._P = np.zeros((cap, cap))
@@ -670,8 +724,7 @@ class Slam:
             return
         if self.p.odometry == "command" and self.p.command_theta is not None:
             u, w = self.command_velocity(u, w, dt)
-        _predict(self._x, self._P, self._n, float(u), float(w), float(dt), self._noise,
-                 self._floor2)
+        _predict(self._x, self._P, self._n, float(u), float(w), float(dt), self._noise)
 
     def command_velocity(self, u_ref: float, w_ref: float, dt: float) -> tuple[float, float]:
         """The mean (u, ω) over the next ``dt`` of a chair driven by the commands
@@ -714,11 +767,11 @@ class Slam:
         self._grow(2 * (f.rho.size + f.corners.shape[0]))
         dz, dc = self._no_door if doorway is None else (as_f64(doorway.midpoint),
                                                         as_f64(doorway.covariance))
-        n, mk, act, slot, iv = _scan(
-            self._x, self._P, self._n, self._kinds, as_f64(f.rho), as_f64(f.alpha),
-            as_f64(f.line_cov), as_f64(f.endpoints), as_f64(f.corners), as_f64(f.corner_cov),
-            np.ascontiguousarray(f.corner_lines, np.int64), dz, dc, doorway is not None,
-            self._c, init_only)
+        obs = _Observed(as_f64(f.rho), as_f64(f.alpha), as_f64(f.line_cov),
+                        as_f64(f.endpoints), as_f64(f.corners), as_f64(f.corner_cov),
+                        np.ascontiguousarray(f.corner_lines, np.int64))
+        n, mk, act, slot, iv = _scan(self._x, self._P, self._n, self._kinds, obs, dz, dc,
+                                     doorway is not None, self._gates, init_only)
         self._n = n
         for kind, a, k, (s0, s1) in zip(mk.tolist(), act.tolist(), slot.tolist(),
                                         iv.tolist(), strict=True):
