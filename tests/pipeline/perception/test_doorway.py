@@ -139,23 +139,27 @@ def test_degenerate_inputs():
     assert detect_all(wall, no_lines) == []
 
 
-def test_kernel_helpers_match_numpy():
-    """The kernels' binary search is numpy's; their 2-vector products are numpy's to an ulp
-    (the fused multiply-adds of OpenBLAS's ddot / dgemv)."""
-    rng = np.random.default_rng(8)
-    ang = np.sort(rng.uniform(-2.0, 2.0, 50))
-    ang[10:13] = ang[10]  # repeated angles
-    for v in [*rng.uniform(-2.5, 2.5, 200), ang[10], ang[0], ang[-1], np.nan]:
-        assert dw._beams_between(ang, v, v) == (
-            np.searchsorted(ang, v, side="right"), np.searchsorted(ang, v, side="left"))
-    a, b = rng.normal(size=(2, 500, 2))
-    for x, y in zip(a, b, strict=True):
-        ulp = np.spacing(abs(x @ y)) + np.spacing(abs(x[0] * y[0]))
-        assert abs(dw._dot(x[0], x[1], y[0], y[1]) - x @ y) <= ulp
-        assert abs(dw._norm(x[0], x[1]) - np.linalg.norm(x)) <= np.spacing(np.linalg.norm(x))
-    rows = a @ b[0]
-    for k, x in enumerate(a):
-        assert abs(dw._row(x[0], x[1], b[0, 0], b[0, 1]) - rows[k]) <= np.spacing(abs(rows[k]))
+def test_clear_reads_the_beams_strictly_between_the_jambs():
+    """A doorway is clear when the beams strictly between its jambs' bearings pass
+    through it: a return in front of it on a beam outside the jambs does not matter, one
+    on the first beam inside does."""
+    ang = np.radians(np.arange(181) - 90.0)
+    lim = dw._Limits.of(DoorParams())
+    half = np.radians(0.5)  # the jambs' bearings lie half way between beams
+    a = 2.0 * np.array([np.cos(ang[80] - half), np.sin(ang[80] - half)])
+    b = 2.0 * np.array([np.cos(ang[100] - half), np.sin(ang[100] - half)])
+
+    def clear(obstacle_beam):
+        r = np.full(181, np.inf)
+        if obstacle_beam is not None:
+            r[obstacle_beam] = 1.0
+        hit = np.where(np.isfinite(r), r, np.nan)
+        xy = hit[:, None] * np.column_stack((np.cos(ang), np.sin(ang)))
+        sc = dw._Beams(r, ang, 0.0, 0.0, xy, np.isfinite(r))
+        return dw._clear(sc, lim, a[0], a[1], b[0], b[1])
+
+    assert clear(None) and clear(79) and clear(100)
+    assert not clear(80) and not clear(99)
 
 
 def _twin_rate(seeds, **kw):

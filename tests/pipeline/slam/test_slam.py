@@ -131,7 +131,7 @@ def test_twin_nees_monte_carlo_50():
 
 def test_kalman_kernel_is_the_dense_joseph_form():
     """The sparse O(n²) kernel update equals (I − KH) P (I − KH)ᵀ + K R Kᵀ with the dense H."""
-    from wheelchair_twin.pipeline.slam.ekf import _h_line, _kalman, _mirror
+    from wheelchair_twin.pipeline.slam.ekf import _h_line, _kalman, _mirror, _Work
 
     rng = np.random.default_rng(3)
     n, k = 11, 7
@@ -143,7 +143,8 @@ def test_kalman_kernel_is_the_dense_joseph_form():
     h0, h1 = _h_line(x0, k, Hv, Hf)
     z, R = np.array([h0 + 0.01, h1 - 0.002]), np.diag([1e-4, 1e-5])
     x, P = x0.copy(), P0.copy()
-    assert _kalman(x, P, n, k, z, R, h0, h1, Hv, Hf, np.inf, np.zeros((2, n)), np.zeros((2, n)))
+    ws = _Work(Hv, Hf, np.zeros((2, n)), np.zeros((2, n)))
+    assert _kalman(x, P, n, k, z, R, (h0, h1), ws, np.inf)
     _mirror(P, n)
     H = np.zeros((2, n))
     H[:, :3], H[:, k:k + 2] = Hv, Hf
