@@ -15,19 +15,21 @@ dividing by zero where an input can make a divisor vanish, so that they behave t
 when run as plain Python.
 
 **Plain Python.** With ``NUMBA_DISABLE_JIT=1`` in the environment :func:`kernel` returns
-the function itself: every kernel runs as ordinary Python (slower, ≈100×), so that a
-debugger can step through it; the results are the same as compiled (the kernels use only
+the function itself: every kernel runs as ordinary Python, so that a debugger can step
+through it — slower (a scan's extraction ≈2 ms instead of ≈0.03 ms, an EKF scan with 200
+features in the state ≈1.4 s instead of ≈1.5 ms), with the same results, to the bit, as
+compiled (``tests/pipeline/test_kernels.py`` checks it). For that the kernels use only
 operations that round identically in both: ``+ − × /``, ``math.sqrt``, the C library's
 ``cos``/``sin``/``atan2``, and :func:`pipeline.geometry.distance` rather than
-``math.hypot``, which CPython computes with its own algorithm).
+``math.hypot`` (which CPython computes with its own algorithm).
 
 **Parameters.** A kernel's settings travel as one ``typing.NamedTuple`` record per call
 site (e.g. ``doorway._Limits``, ``features._SegmentArgs``): numba compiles a NamedTuple
 into a struct with named, typed fields, it works unchanged as plain Python, and unlike a
 parameter array with index constants the field names are checked and mixed types (counts
-and lengths) need no casting. Records are built once per call from the frozen parameter
-dataclasses, with explicit ``float``/``int`` conversions so that every call has the same
-compiled signature.
+and lengths) need no casting. The Python wrappers build the records from the frozen
+parameter dataclasses with explicit ``float``/``int`` conversions, so that every call has
+the same compiled signature.
 """
 
 from __future__ import annotations

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from raycast2d import box, cast
 from wheelchair_twin.pipeline.evaluation.consistency import fraction_inside, nees, pose_error
+from wheelchair_twin.pipeline.geometry import wrap
 from wheelchair_twin.pipeline.perception.doorway import detect
 from wheelchair_twin.pipeline.perception.features import extract
 from wheelchair_twin.pipeline.slam.ekf import Slam, SlamParams
@@ -153,7 +154,7 @@ def test_kalman_kernel_is_the_dense_joseph_form():
     ImKH = np.eye(n) - K @ H
     nu = z - np.array([h0, h1])
     xe = x0 + K @ nu
-    xe[2] = np.pi - (np.pi - xe[2]) % (2 * np.pi)
+    xe[2] = wrap(xe[2])
     assert np.allclose(x, xe, atol=1e-12, rtol=0)
     assert np.allclose(P, ImKH @ P0 @ ImKH.T + K @ R @ K.T, atol=1e-14, rtol=0)
     assert np.array_equal(P, P.T) and np.linalg.eigvalsh(P).min() > 0
