@@ -23,13 +23,17 @@ operations that round identically in both: ``+ − × /``, ``math.sqrt``, the C 
 ``cos``/``sin``/``atan2``, and :func:`pipeline.geometry.distance` rather than
 ``math.hypot`` (which CPython computes with its own algorithm).
 
-**Parameters.** A kernel's settings travel as one ``typing.NamedTuple`` record per call
-site (e.g. ``doorway._Limits``, ``features._SegmentArgs``): numba compiles a NamedTuple
-into a struct with named, typed fields, it works unchanged as plain Python, and unlike a
-parameter array with index constants the field names are checked and mixed types (counts
-and lengths) need no casting. The Python wrappers build the records from the frozen
-parameter dataclasses with explicit ``float``/``int`` conversions, so that every call has
-the same compiled signature.
+**Parameters.** A kernel's settings and inputs travel as one ``typing.NamedTuple`` record
+per call site (e.g. ``doorway._Limits``, ``features._SegmentArgs``) rather than as two
+dozen positional arguments: numba compiles a NamedTuple into a struct with named, typed
+fields, it works unchanged as plain Python, and unlike a parameter array with index
+constants the field names are checked and mixed types (counts and lengths) need no
+casting. A record crosses from Python into a kernel as a plain tuple (``tuple(record)``)
+and the kernel names it again on its first line (``lim = _Limits(*limits)``): numba's
+dispatcher types a plain tuple of arrays and numbers in C, a NamedTuple through Python,
+which costs about 1 µs per argument and call. The Python wrappers build the records with
+explicit ``float``/``int`` conversions, so that every call has the same compiled
+signature, and cache those that depend only on a frozen parameter dataclass.
 """
 
 from __future__ import annotations

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -189,12 +190,18 @@ def detect_all(scan: Scan, f: Features, params: DoorParams | None = None) -> lis
                 float(f.origin[1]), as_f64(f.xy), np.ascontiguousarray(f.valid, np.bool_))
     walls = _Walls(as_f64(f.rho), as_f64(f.alpha), as_f64(f.line_cov), as_f64(f.endpoints),
                    np.ascontiguousarray(f.beams, np.int64))
-    rec, disp = _detect(sc, walls, _Limits.of(params or _DEFAULT_PARAMS))
+    rec, disp = _detect(tuple(sc), tuple(walls), _limits(params or _DEFAULT_PARAMS))
     return [
         Doorway(rec[k, _MID:_WIDTH], float(rec[k, _WIDTH]), rec[k, _COV:_JAMBS].reshape(2, 2),
                 _DISPOSITIONS[d], rec[k, _JAMBS:_NORMAL].reshape(2, 2), rec[k, _NORMAL:_NREC])
         for k, d in enumerate(disp.tolist())
     ]
+
+
+@lru_cache(maxsize=16)
+def _limits(p: DoorParams) -> tuple:
+    """:class:`_Limits` of ``p`` as the plain tuple :func:`_detect` takes."""
+    return tuple(_Limits.of(p))
 
 
 def detect(scan: Scan, f: Features, params: DoorParams | None = None) -> Doorway | None:
@@ -477,10 +484,12 @@ def _abutting(found: _Found, nf: int, sc: _Beams, w: _Walls, lim: _Limits, jb: _
 
 
 @kernel
-def _detect(sc: _Beams, w: _Walls, lim: _Limits):
+def _detect(beams: tuple, walls: tuple, limits: tuple):
     """Every doorway of one scan, closest first: ``(rec, disp)`` with one row of ``rec``
     per doorway (midpoint, width, covariance, jambs, normal; ``_MID`` … ``_NORMAL``) and
-    its disposition code (``_DISPOSITIONS``)."""
+    its disposition code (``_DISPOSITIONS``). The arguments are the fields of
+    :class:`_Beams`, :class:`_Walls` and :class:`_Limits`."""
+    sc, w, lim = _Beams(*beams), _Walls(*walls), _Limits(*limits)
     jb = _jambs(sc, w, lim)
     nj, m = jb.line.size, w.rho.size
     cap = nj * (nj + m) + 1  # at most one doorway per candidate pair

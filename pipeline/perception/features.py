@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -193,6 +194,12 @@ class _LineArgs(NamedTuple):
     min_length: float  # shortest reported line (m)
 
 
+@lru_cache(maxsize=16)
+def _line_args(p: FeatureParams) -> tuple:
+    """:class:`_LineArgs` of ``p`` as the plain tuple the kernel takes."""
+    return tuple(_LineArgs(float(p.sigma_r), float(p.min_length)))
+
+
 class _CornerArgs(NamedTuple):
     """Settings of step 4 (:func:`_corner_kernel`)."""
 
@@ -236,7 +243,9 @@ def segment_ranges(scan: Scan, params: FeatureParams = FeatureParams()):
     ``sums`` (``None`` for a scan without valid returns) fits any range of the points.
     """
     r, ang = _beams(scan)
-    _, idx, starts, ends, x, y, z, sa, sb = _segment_kernel(r, ang, _SegmentArgs.of(scan, params))
+    _, idx, starts, ends, x, y, z, sa, sb = _segment_kernel(
+        r, ang, tuple(_SegmentArgs.of(scan, params))
+    )
     runs = list(zip(starts.tolist(), ends.tolist(), strict=True))
     segs = list(zip(sa.tolist(), sb.tolist(), strict=True))
     return idx, x, y, runs, segs, (_Sums(z) if idx.size else None)
@@ -250,17 +259,15 @@ def extract(scan: Scan, params: FeatureParams = FeatureParams()) -> Features:
     r, ang = _beams(scan)
     mx, my = float(scan.mount[0]), float(scan.mount[1])
     valid, idx, starts, ends_c, x, y, z, sa, sb = _segment_kernel(
-        r, ang, _SegmentArgs.of(scan, params)
+        r, ang, tuple(_SegmentArgs.of(scan, params))
     )
     xy, cluster = _beam_arrays(r.size, idx, x, y, starts, ends_c)
     rho, alpha, cov, ends, beams, npts = _line_kernel(
-        x, y, z, ang, idx, sa, sb, _LineArgs(float(params.sigma_r), float(params.min_length))
+        x, y, z, ang, idx, sa, sb, _line_args(params)
     )
-    corners, ccov, convex, clines = _corner_kernel(
-        rho, alpha, cov, ends, _CornerArgs(mx, my, float(params.corner_max_gap),
-                                           float(params.corner_min_angle),
-                                           float(params.corner_max_dist)),
-    )
+    corner_args = _CornerArgs(mx, my, float(params.corner_max_gap),
+                              float(params.corner_min_angle), float(params.corner_max_dist))
+    corners, ccov, convex, clines = _corner_kernel(rho, alpha, cov, ends, tuple(corner_args))
     return Features(
         t=float(scan.t),
         rho=rho,
@@ -536,10 +543,12 @@ def _trim(
 
 
 @kernel
-def _segment_kernel(r: np.ndarray, ang: np.ndarray, sp: _SegmentArgs):
+def _segment_kernel(r: np.ndarray, ang: np.ndarray, args: tuple):
     """Steps 1–2: ``(valid, idx, starts, ends, x, y, z, sa, sb)`` with ``x, y`` the
     chair-frame points of the valid beams ``idx``, ``starts/ends`` the clusters, ``z``
-    their prefix sums and ``sa/sb`` the line ranges (half-open, into ``idx``)."""
+    their prefix sums and ``sa/sb`` the line ranges (half-open, into ``idx``); ``args``
+    the fields of :class:`_SegmentArgs`."""
+    sp = _SegmentArgs(*args)
     valid, idx, xl, yl = _valid_returns(r, ang, sp.min_range, sp.max_range)
     starts, ends = _breakpoints(r, ang, valid, idx, xl, yl, sp)
     thr, min_points, tol = sp.thr, sp.min_points, sp.tol
@@ -608,10 +617,12 @@ def _line_cov(
 @kernel
 def _line_kernel(
     x: np.ndarray, y: np.ndarray, z: np.ndarray, ang: np.ndarray, idx: np.ndarray,
-    sa: np.ndarray, sb: np.ndarray, lp: _LineArgs,
+    sa: np.ndarray, sb: np.ndarray, args: tuple,
 ):
     """Step 3: TLS fit, endpoints projected onto the line, the ``min_length`` filter and
-    the covariance of each range: ``(rho, alpha, cov, ends, beams, npoints)``."""
+    the covariance of each range: ``(rho, alpha, cov, ends, beams, npoints)``; ``args``
+    the fields of :class:`_LineArgs`."""
+    lp = _LineArgs(*args)
     m0 = sa.size
     rho = np.empty(m0)
     alpha = np.empty(m0)
@@ -673,9 +684,11 @@ def _corner_cov(
 
 @kernel
 def _corner_kernel(
-    rho: np.ndarray, alpha: np.ndarray, cov: np.ndarray, ends: np.ndarray, cp: _CornerArgs,
+    rho: np.ndarray, alpha: np.ndarray, cov: np.ndarray, ends: np.ndarray, args: tuple,
 ):
-    """Step 4, corners between consecutive segments: ``(corners, cov, convex, lines)``."""
+    """Step 4, corners between consecutive segments: ``(corners, cov, convex, lines)``;
+    ``args`` the fields of :class:`_CornerArgs`."""
+    cp = _CornerArgs(*args)
     ox, oy, max_gap, max_dist = cp.ox, cp.oy, cp.max_gap, cp.max_dist
     m = rho.size
     nc = max(m - 1, 0)

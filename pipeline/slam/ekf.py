@@ -211,12 +211,14 @@ class _Work(NamedTuple):
 
 @kernel
 def _predict(x: np.ndarray, P: np.ndarray, n: int, u: float, w: float, dt: float,
-             q: _Noise) -> None:
-    """Eq. 2 on the pose and ``P ← F P Fᵀ + G Q Gᵀ + Q_floor`` on the first n entries.
+             noise: tuple) -> None:
+    """Eq. 2 on the pose and ``P ← F P Fᵀ + G Q Gᵀ + Q_floor`` on the first n entries
+    (``noise`` the fields of :class:`_Noise`).
 
     F is the identity but for ``F[0, 2]``, ``F[1, 2]``, so ``F P Fᵀ`` is two row and two
     column axpys (O(n)); the map is static.
     """
+    q = _Noise(*noise)
     px, py, psi = x[0], x[1], x[2]
     pm = psi + 0.5 * w * dt
     c, s = math.cos(pm), math.sin(pm)
@@ -535,21 +537,24 @@ def _measurements(f: _Observed, g: _Gates) -> _Measurements:
 
 
 @kernel
-def _scan(x: np.ndarray, P: np.ndarray, n: int, kinds: np.ndarray, f: _Observed,
-          door_z: np.ndarray, door_cov: np.ndarray, has_door: bool, g: _Gates,
+def _scan(x: np.ndarray, P: np.ndarray, n: int, kinds: np.ndarray, observed: tuple,
+          door_z: np.ndarray, door_cov: np.ndarray, has_door: bool, gates: tuple,
           init_only: bool):
     """One scan's correction (§II-D), in place on x, P (capacity for every measurement to
     become a feature) and kinds: the doorway update (``door_z``, ``door_cov`` when
-    ``has_door``), the association of the whole scan, then the measurements one at a
-    time — matched ones relinearised and gated again, far ones added. P must be
-    symmetric on entry; during the scan only its upper triangle is read and updated, and
-    it is mirrored at the end (the symmetrisation: P exactly symmetric). With
-    ``init_only`` (SLAM's start) every measurement is a new feature.
+    ``has_door``), the association of the whole scan's features (``observed``, the fields
+    of :class:`_Observed`), then the measurements one at a time — matched ones
+    relinearised and gated again, far ones added (``gates``: the fields of
+    :class:`_Gates`). P must be symmetric on entry; during the scan only its upper
+    triangle is read and updated, and it is mirrored at the end (the symmetrisation: P
+    exactly symmetric). With ``init_only`` (SLAM's start) every measurement is a new
+    feature.
 
     Returns (n, kind, action, slot, interval) per used measurement: action 1 updated
     slot, 2 added at slot, 0 neither; interval the tangent coordinates of a line's
     segment after its update (for the secondary map).
     """
+    f, g = _Observed(*observed), _Gates(*gates)
     ws = _Work(np.empty((2, 3)), np.empty((2, 2)), np.empty((2, x.size)),
                np.empty((2, x.size)))
     if has_door:
@@ -598,13 +603,15 @@ class Slam:
     def __init__(self, params: SlamParams | None = None) -> None:
         self.p = params or SlamParams()
         fx, fy, fpsi = (float(v) for v in self.p.pose_floor)
-        self._noise = _Noise(*(float(v) for v in self.p.noise()), fx * fx, fy * fy,
-                             fpsi * fpsi)
+        # the kernels' records, as the plain tuples they take (pipeline.kernels)
+        self._noise = tuple(_Noise(*(float(v) for v in self.p.noise()), fx * fx, fy * fy,
+                                   fpsi * fpsi))
         fr, fa = (float(v) for v in self.p.line_floor)
-        self._gates = _Gates(float(self.p.min_line_length), fr * fr, fa * fa,
-                             float(self.p.corner_floor) ** 2, float(self.p.door_floor) ** 2,
-                             float(chi2.ppf(self.p.gate, 2)),
-                             float(chi2.ppf(self.p.new_gate, 2)))
+        self._gates = tuple(_Gates(float(self.p.min_line_length), fr * fr, fa * fa,
+                                   float(self.p.corner_floor) ** 2,
+                                   float(self.p.door_floor) ** 2,
+                                   float(chi2.ppf(self.p.gate, 2)),
+                                   float(chi2.ppf(self.p.new_gate, 2))))
         cap = 5 + 2 * self.p.capacity
         self._x = np.zeros(cap)
         self._P = np.zeros((cap, cap))
@@ -770,8 +777,8 @@ class Slam:
         obs = _Observed(as_f64(f.rho), as_f64(f.alpha), as_f64(f.line_cov),
                         as_f64(f.endpoints), as_f64(f.corners), as_f64(f.corner_cov),
                         np.ascontiguousarray(f.corner_lines, np.int64))
-        n, mk, act, slot, iv = _scan(self._x, self._P, self._n, self._kinds, obs, dz, dc,
-                                     doorway is not None, self._gates, init_only)
+        n, mk, act, slot, iv = _scan(self._x, self._P, self._n, self._kinds, tuple(obs), dz,
+                                     dc, doorway is not None, self._gates, init_only)
         self._n = n
         for kind, a, k, (s0, s1) in zip(mk.tolist(), act.tolist(), slot.tolist(),
                                         iv.tolist(), strict=True):
