@@ -1,3 +1,1 @@
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
+"""Shared test setup: nothing; MUJOCO_GL is chosen by ``wheelchair_twin.twin`` itself."""

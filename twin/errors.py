@@ -9,6 +9,7 @@ with no traceback (see ``pipeline.cli.main``).
 from __future__ import annotations
 
 from os import PathLike
+from pathlib import Path
 
 
 class InputError(Exception):
@@ -31,17 +32,47 @@ class InputError(Exception):
         return f"{where}: {self.message}"
 
 
-def read_toml(path: str | PathLike[str]) -> dict:
-    """Parse a user's TOML file, or raise :class:`InputError` naming it and what is wrong."""
-    import tomllib
-    from pathlib import Path
+def input_file(path: str | PathLike[str], field: str = "") -> Path:
+    """``path`` as an input file that can be read: it exists, is not a folder, and this
+    process may read it; else :class:`InputError` naming it (and ``field``, the option or
+    file field that named it)."""
+    import os
 
     p = Path(path)
-    if not p.exists():
-        raise InputError(p, "", "no such file")
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(p, "", f"not valid TOML ({exc})") from None
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise InputError(p, field, "no such file") from None
+    except NotADirectoryError:
+        raise InputError(p, field, "no such file (a part of the path is a file)") from None
+    except OSError as exc:
+        raise InputError(p, field, f"cannot read: {exc.strerror or exc}") from None
+    import stat
+
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError(p, field, "is a folder, expected a file")
+    if not os.access(p, os.R_OK):
+        raise InputError(p, field, "cannot read: permission denied")
+    return p
+
+
+def read_text(path: str | PathLike[str], field: str = "") -> str:
+    """The UTF-8 text of an input file, or :class:`InputError` naming it."""
+    p = input_file(path, field)
+    try:
+        return p.read_text(encoding="utf-8")
     except UnicodeDecodeError:
-        raise InputError(p, "", "not a UTF-8 text file") from None
+        raise InputError(p, field, "not a UTF-8 text file") from None
+    except OSError as exc:
+        raise InputError(p, field, f"cannot read: {exc.strerror or exc}") from None
+
+
+def read_toml(path: str | PathLike[str], field: str = "") -> dict:
+    """Parse a user's TOML file, or raise :class:`InputError` naming it and what is wrong."""
+    import tomllib
+
+    text = read_text(path, field)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(path, field, f"not valid TOML ({exc})") from None

@@ -21,6 +21,19 @@ from pathlib import Path
 import numpy as np
 from wheelchair_twin import models
 from wheelchair_twin.twin.errors import InputError, read_toml
+from wheelchair_twin.twin.schema import (
+    OCCUPANT_MASS,
+    REQUIRED,
+    SEED,
+    Choice,
+    FilePath,
+    Flag,
+    Number,
+    Rows,
+    Table,
+    TableList,
+    Text,
+)
 
 DISPOSITIONS = ("left", "middle", "right")
 
@@ -145,6 +158,100 @@ class Scenario:
         return replace(self, **changes)
 
 
+# --------------------------------------------------------------------------- the schema
+
+#: a coordinate in the world frame (m)
+_COORD = Number(lo=-1000.0, hi=1000.0, unit="m")
+#: the narrowest doorway a run may ask for: the default chair's width (0.62 m) + 8 cm
+MIN_DOOR_WIDTH = 0.70
+
+
+def _box(what: str) -> Table:
+    return Table(fields={
+        "x": replace(_COORD, default=REQUIRED, doc=f"centre of the {what}, x"),
+        "y": replace(_COORD, default=REQUIRED, doc=f"centre of the {what}, y"),
+        "sx": Number(lo=0.0, hi=25.0, lo_open=True, unit="m", default=REQUIRED,
+                     doc="half size along x"),
+        "sy": Number(lo=0.0, hi=25.0, lo_open=True, unit="m", default=REQUIRED,
+                     doc="half size along y"),
+        "height": Number(lo=0.0, hi=5.0, lo_open=True, unit="m", default=0.8,
+                         doc="height (furniture)"),
+        "friction": Number(lo=0.0, hi=10.0, lo_open=True, default=1.0,
+                           doc="sliding friction (floor patches)"),
+    })
+
+
+ROOM = Table(doc="a generated room", default=REQUIRED, fields={
+    "width": Number(lo=1.5, hi=50.0, unit="m", default=4.0, doc="interior along x"),
+    "depth": Number(lo=1.5, hi=50.0, unit="m", default=5.0,
+                    doc="interior along y, up to the wall with the doorway"),
+    "wall_thickness": Number(lo=0.02, hi=1.0, unit="m", default=0.12, doc="walls"),
+    "wall_height": Number(lo=0.4, hi=5.0, unit="m", default=1.2,
+                          doc="walls (the laser is 0.32 m above the floor)"),
+    "door_width": Number(lo=MIN_DOOR_WIDTH, hi=5.0, unit="m",
+                         doc="width of the doorway (required unless no_door); at most "
+                         "the wall's width − 0.1 m"),
+    "disposition": Choice(options=("left", "middle", "right"), default="middle",
+                          doc="where the doorway is (paper Fig. 3)"),
+    "door_offset": Number(lo=-25.0, hi=25.0, unit="m", default=0.0,
+                          doc="middle: shift of the doorway's centre along x"),
+    "beyond": Number(lo=0.5, hi=50.0, unit="m", default=3.0,
+                     doc="depth of the room behind the doorway"),
+    "furniture": TableList(table=_box("box"), default=(), doc="boxes on the floor"),
+    "patches": TableList(table=_box("patch"), default=(), doc="floor patches"),
+    "no_door": Flag(default=False, doc="a room without a doorway"),
+})
+USER_ROOM = Table(doc="a user MJCF room", default=REQUIRED, fields={
+    "mjcf": FilePath(what="MJCF file", default=REQUIRED,
+                     doc="the room's MJCF (then [door] is required)"),
+})
+DOOR = Table(doc="the doorway of a user room", fields={
+    "jambs": Rows(cols=(_COORD, _COORD), names="[x, y]", min_rows=2, max_rows=2,
+                  default=REQUIRED, doc="the two jambs, left first as seen when crossing"),
+    "wall_thickness": Number(lo=0.02, hi=1.0, unit="m", default=0.12,
+                             doc="thickness of the wall with the doorway"),
+})
+START = Table(doc="start pose of the axle centre", default=REQUIRED, fields={
+    "x": replace(_COORD, default=REQUIRED, doc="start, x"),
+    "y": replace(_COORD, default=REQUIRED, doc="start, y"),
+    "psi_deg": Number(lo=-360.0, hi=360.0, unit="°", default=90.0, doc="start heading"),
+})
+PERSON = Table(doc="a person walking through waypoints", fields={
+    "waypoints": Rows(cols=(_COORD, _COORD, Number(lo=0.0, hi=3600.0, unit="s")),
+                      names="[x, y, t]", min_rows=1, max_rows=1000, default=REQUIRED,
+                      doc="[x, y, t] rows, t non-decreasing; a pause is two rows at one "
+                      "place"),
+    "radius": Number(lo=0.1, hi=0.5, unit="m", default=0.22, doc="the person's radius"),
+})
+SENSOR = Table(doc="laser and encoders", default={}, fields={
+    "range_sigma": Number(lo=0.0, hi=0.5, unit="m", default=0.01, doc="range noise σ"),
+    "dropout": Number(lo=0.0, hi=1.0, hi_open=True, default=0.0,
+                      doc="probability that a beam returns nothing"),
+    "max_range": Number(lo=1.0, hi=80.0, unit="m", default=10.0, doc="laser range"),
+    "beams": Number(lo=91, hi=1081, integer=True, default=181, doc="beams a scan"),
+    "fov_deg": Number(lo=90.0, hi=270.0, unit="°", default=180.0, doc="field of view"),
+    "encoder_ticks": Number(lo=256, hi=2**24, integer=True, default=65536,
+                            doc="encoder ticks a wheel revolution"),
+})
+CHAIR = Table(doc="the chair", default={}, fields={
+    "occupant_mass": OCCUPANT_MASS,
+    "xml": FilePath(what="chair MJCF file", doc="a chair MJCF (`wheelchair-twin calibrate`)"),
+})
+#: a scenario file; ``[room]`` is :data:`ROOM` or, with ``mjcf``, :data:`USER_ROOM`
+SCENARIO = Table(fields={
+    "name": Text(max_len=100, doc="shown in summaries (default: the file's name)"),
+    "seed": SEED,
+    "time_limit": Number(lo=0.0, hi=3600.0, lo_open=True, unit="s", default=90.0,
+                         doc="the run stops after this"),
+    "room": ROOM,
+    "door": DOOR,
+    "start": START,
+    "person": PERSON,
+    "sensor": SENSOR,
+    "chair": CHAIR,
+})
+
+
 # --------------------------------------------------------------------------- loading
 
 def preset_names() -> list[str]:
@@ -173,219 +280,105 @@ def load_file(path: Path) -> Scenario:
     return from_dict(read_toml(path), path)
 
 
-_TOP_KEYS = {"name", "seed", "time_limit", "room", "door", "start", "person", "sensor", "chair"}
-
-
 def from_dict(doc: dict, source: str | Path = "<scenario>") -> Scenario:
-    """Build a :class:`Scenario` from a parsed TOML document, validating every field."""
-    src = Path(source) if not isinstance(source, Path) else source
-    v = _Validator(src)
-    v.only(doc, _TOP_KEYS, "")
-    name = v.get(doc, "name", str, default=src.stem)
-    seed = v.get(doc, "seed", int, default=0)
-    time_limit = v.get(doc, "time_limit", float, default=90.0, positive=True)
-
-    room_doc = v.table(doc, "room", required=True)
-    mjcf_path = None
+    """Build a :class:`Scenario` from a parsed TOML document, validating every field
+    (:data:`SCENARIO`) and how they fit together (the doorway in its wall, the start in
+    the room, the person clear of the chair)."""
+    src = Path(source)
+    if not isinstance(doc, dict):
+        raise InputError(src, "", "expected a TOML document")
+    room_doc = doc.get("room")
+    user_room = isinstance(room_doc, dict) and "mjcf" in room_doc
+    spec = replace(SCENARIO, fields={**SCENARIO.fields,
+                                     "room": USER_ROOM if user_room else ROOM})
+    v = spec.check(doc, src)
     room = None
-    if "mjcf" in room_doc:
-        v.only(room_doc, {"mjcf"}, "room")
-        rel = v.get(room_doc, "mjcf", str, field="room.mjcf")
-        mjcf_path = (src.parent / rel).resolve() if not Path(rel).is_absolute() else Path(rel)
-        if not mjcf_path.exists():
-            raise InputError(src, "room.mjcf", f"file not found: {mjcf_path}")
-    else:
-        room = _room(v, room_doc)
-
-    door_doc = v.table(doc, "door", required=False)
-    if mjcf_path is not None:
-        if door_doc is None:
+    mjcf_path = None
+    if user_room:
+        mjcf_path = v["room"]["mjcf"]
+        if v["door"] is None:
             raise InputError(
                 src, "door", "a user MJCF room needs a [door] table with jambs = [[x, y], [x, y]]"
             )
-        door = _door(v, door_doc)
-    elif door_doc is not None:
+        door = _door(src, v["door"])
+    elif v["door"] is not None:
         raise InputError(src, "door", "[door] is only for user MJCF rooms; set room.door_width")
     else:
+        room = _room(src, v["room"])
         door = room.door()
-
-    start_doc = v.table(doc, "start", required=True)
-    v.only(start_doc, {"x", "y", "psi_deg"}, "start")
-    start = np.array(
-        [
-            v.get(start_doc, "x", float, field="start.x"),
-            v.get(start_doc, "y", float, field="start.y"),
-            math.radians(v.get(start_doc, "psi_deg", float, default=90.0, field="start.psi_deg")),
-        ]
-    )
+    s = v["start"]
+    start = np.array([s["x"], s["y"], math.radians(s["psi_deg"])])
     if room is not None and not (0.3 < start[0] < room.width - 0.3 and 0.3 < start[1] < room.depth):
-        raise InputError(src, "start", "the start pose must lie inside the room")
-
+        raise InputError(src, "start", f"the start pose must lie inside the room: x in (0.3, "
+                         f"{room.width - 0.3:g}) m, y in (0.3, {room.depth:g}) m")
     person = None
-    person_doc = v.table(doc, "person", required=False)
-    if person_doc is not None:
-        v.only(person_doc, {"waypoints", "radius"}, "person")
-        wp = v.get(person_doc, "waypoints", list, field="person.waypoints")
-        arr = _array(src, "person.waypoints", wp, cols=3)
-        if arr.shape[0] < 1 or np.any(np.diff(arr[:, 2]) < 0):
-            raise InputError(src, "person.waypoints", "need [x, y, t] rows with t non-decreasing")
-        radius = v.get(person_doc, "radius", float, default=0.22, positive=True,
-                       field="person.radius")
-        person = PersonPath(arr, radius)
-
-    sensor_doc = v.table(doc, "sensor", required=False) or {}
-    v.only(sensor_doc, {"range_sigma", "dropout", "max_range", "beams", "fov_deg",
-                        "encoder_ticks"}, "sensor")
-    noise = SensorNoise(
-        range_sigma=v.get(sensor_doc, "range_sigma", float, default=0.01, nonneg=True,
-                          field="sensor.range_sigma"),
-        dropout=v.get(sensor_doc, "dropout", float, default=0.0, nonneg=True,
-                      field="sensor.dropout"),
-        max_range=v.get(sensor_doc, "max_range", float, default=10.0, positive=True,
-                        field="sensor.max_range"),
-        beams=v.get(sensor_doc, "beams", int, default=181, positive=True, field="sensor.beams"),
-        fov_deg=v.get(sensor_doc, "fov_deg", float, default=180.0, positive=True,
-                      field="sensor.fov_deg"),
-        encoder_ticks=v.get(sensor_doc, "encoder_ticks", int, default=65536, positive=True,
-                            field="sensor.encoder_ticks"),
-    )
-    if noise.dropout >= 1.0:
-        raise InputError(src, "sensor.dropout", "must be a probability below 1")
-
-    chair_doc = v.table(doc, "chair", required=False) or {}
-    v.only(chair_doc, {"occupant_mass", "xml"}, "chair")
-    occupant = v.get(chair_doc, "occupant_mass", float, default=55.0, nonneg=True,
-                     field="chair.occupant_mass")
-    chair_xml = None
-    if "xml" in chair_doc:
-        rel = v.get(chair_doc, "xml", str, field="chair.xml")
-        chair_xml = (src.parent / rel).resolve()
-        if not chair_xml.exists():
-            raise InputError(src, "chair.xml", f"file not found: {chair_xml}")
-
+    if v["person"] is not None:
+        arr = np.array(v["person"]["waypoints"], float)
+        if np.any(np.diff(arr[:, 2]) < 0):
+            raise InputError(src, "person.waypoints", "the times t must not decrease")
+        person = PersonPath(arr, v["person"]["radius"])
+        _person_clear_of_chair(src, person, start)
+    n = v["sensor"]
+    noise = SensorNoise(range_sigma=n["range_sigma"], dropout=n["dropout"],
+                        max_range=n["max_range"], beams=n["beams"], fov_deg=n["fov_deg"],
+                        encoder_ticks=n["encoder_ticks"])
+    c = v["chair"]
     return Scenario(
-        name=name, start=start, door=door, room=room, mjcf=mjcf_path, person=person,
-        noise=noise, occupant_mass=occupant, chair_xml=chair_xml, seed=seed,
-        time_limit=time_limit, source=str(src),
+        name=v["name"] or src.stem, start=start, door=door, room=room, mjcf=mjcf_path,
+        person=person, noise=noise, occupant_mass=c["occupant_mass"], chair_xml=c["xml"],
+        seed=v["seed"], time_limit=v["time_limit"], source=str(src),
     )
 
 
-def _room(v: _Validator, d: dict) -> RoomSpec:
-    v.only(d, {"width", "depth", "wall_thickness", "wall_height", "door_width", "disposition",
-               "door_offset", "beyond", "furniture", "patches", "no_door"}, "room")
-    width = v.get(d, "width", float, default=4.0, positive=True, field="room.width")
-    depth = v.get(d, "depth", float, default=5.0, positive=True, field="room.depth")
-    thick = v.get(d, "wall_thickness", float, default=0.12, positive=True,
-                  field="room.wall_thickness")
-    height = v.get(d, "wall_height", float, default=1.2, positive=True, field="room.wall_height")
-    no_door = v.get(d, "no_door", bool, default=False, field="room.no_door")
-    door_width = None if no_door else v.get(d, "door_width", float, positive=True,
-                                            field="room.door_width")
-    disp = v.get(d, "disposition", str, default="middle", field="room.disposition")
-    if disp not in DISPOSITIONS:
-        raise InputError(v.src, "room.disposition", f"{disp!r} is not one of {DISPOSITIONS}")
-    offset = v.get(d, "door_offset", float, default=0.0, field="room.door_offset")
-    beyond = v.get(d, "beyond", float, default=3.0, positive=True, field="room.beyond")
-    if door_width is not None and door_width >= width - 0.1:
-        raise InputError(v.src, "room.door_width", f"{door_width} m does not fit a {width} m wall")
+def _room(src: Path, d: dict) -> RoomSpec:
+    width, door_width, disp, offset = d["width"], d["door_width"], d["disposition"], \
+        d["door_offset"]
+    if d["no_door"]:
+        if door_width is not None:
+            raise InputError(src, "room.door_width", "a room with no_door = true has no "
+                             "doorway; leave door_width out")
+    elif door_width is None:
+        raise InputError(src, "room.door_width", "missing; expected "
+                         f"{ROOM.fields['door_width'].allowed()} (or no_door = true)")
+    if door_width is not None and door_width > width - 0.1:
+        raise InputError(src, "room.door_width", f"{door_width:g} m does not fit a "
+                         f"{width:g} m wall; at most room.width − 0.1 m")
     if door_width is not None and disp == "middle":
         lo = door_width / 2 + 0.1
         if not (lo <= width / 2 + offset <= width - lo):
-            raise InputError(v.src, "room.door_offset", "the doorway must lie within the wall")
-    furniture = tuple(_boxes(v, d.get("furniture", []), "room.furniture"))
-    patches = tuple(_boxes(v, d.get("patches", []), "room.patches"))
-    return RoomSpec(width, depth, thick, height, door_width, disp, offset, beyond,
+            raise InputError(src, "room.door_offset", "the doorway must lie within the wall: "
+                             f"|door_offset| ≤ {width / 2 - lo:g} m")
+    furniture = tuple(Box(**b) for b in d["furniture"])
+    patches = tuple(Box(**b) for b in d["patches"])
+    return RoomSpec(width, d["depth"], d["wall_thickness"], d["wall_height"],
+                    None if d["no_door"] else door_width, disp, offset, d["beyond"],
                     furniture, patches)
 
 
-def _boxes(v: _Validator, items, where: str) -> list[Box]:
-    if not isinstance(items, list):
-        raise InputError(v.src, where, "expected an array of tables")
-    out = []
-    for i, item in enumerate(items):
-        f = f"{where}[{i}]"
-        if not isinstance(item, dict):
-            raise InputError(v.src, f, "expected a table {x, y, sx, sy, ...}")
-        v.only(item, {"x", "y", "sx", "sy", "height", "friction"}, f)
-        out.append(Box(
-            v.get(item, "x", float, field=f + ".x"), v.get(item, "y", float, field=f + ".y"),
-            v.get(item, "sx", float, positive=True, field=f + ".sx"),
-            v.get(item, "sy", float, positive=True, field=f + ".sy"),
-            v.get(item, "height", float, default=0.8, positive=True, field=f + ".height"),
-            v.get(item, "friction", float, default=1.0, positive=True, field=f + ".friction"),
-        ))
-    return out
-
-
-def _door(v: _Validator, d: dict) -> Door:
-    v.only(d, {"jambs", "wall_thickness"}, "door")
-    jambs = _array(v.src, "door.jambs", v.get(d, "jambs", list, field="door.jambs"), cols=2)
-    if jambs.shape != (2, 2):
-        raise InputError(v.src, "door.jambs", "expected two points [[x, y], [x, y]]")
+def _door(src: Path, d: dict) -> Door:
+    jambs = np.array(d["jambs"], float)
     width = float(np.linalg.norm(jambs[1] - jambs[0]))
-    if width < 0.3:
-        raise InputError(v.src, "door.jambs", f"the jambs are only {width:.2f} m apart")
+    if not MIN_DOOR_WIDTH <= width <= 5.0:
+        raise InputError(src, "door.jambs", f"the jambs are {width:.2f} m apart; a doorway "
+                         f"must be {MIN_DOOR_WIDTH:g} to 5 m wide")
     t = jambs[1] - jambs[0]
     normal = np.array([-t[1], t[0]]) / width  # crossing direction: left jamb first
-    thick = v.get(d, "wall_thickness", float, default=0.12, positive=True,
-                  field="door.wall_thickness")
-    return Door(jambs, normal, thick, "user")
+    return Door(jambs, normal, d["wall_thickness"], "user")
 
 
-def _array(src: Path, field: str, value, cols: int) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(src, field, f"expected rows of {cols} numbers") from None
-    if arr.ndim != 2 or arr.shape[1] != cols or not np.all(np.isfinite(arr)):
-        raise InputError(src, field, f"expected rows of {cols} finite numbers")
-    return arr
+def _person_clear_of_chair(src: Path, person: PersonPath, start: np.ndarray) -> None:
+    """The person's first position must not overlap the chair's footprint at its start."""
+    from wheelchair_twin.twin.chair import ChairParameters
 
-
-class _Validator:
-    def __init__(self, src: Path) -> None:
-        self.src = src
-
-    def only(self, d: dict, allowed: set[str], where: str) -> None:
-        for key in d:
-            if key not in allowed:
-                name = f"{where}.{key}" if where else key
-                expected = ", ".join(sorted(allowed))
-                raise InputError(self.src, name, f"unknown field; expected one of {expected}")
-
-    def table(self, d: dict, key: str, required: bool) -> dict | None:
-        if key not in d:
-            if required:
-                raise InputError(self.src, key, f"missing [{key}] table")
-            return None
-        if not isinstance(d[key], dict):
-            raise InputError(self.src, key, "expected a table")
-        return d[key]
-
-    def get(self, d: dict, key: str, kind: type, *, default=..., field: str | None = None,
-            positive: bool = False, nonneg: bool = False):
-        name = field or key
-        if key not in d:
-            if default is ...:
-                raise InputError(self.src, name, "missing")
-            return default
-        value = d[key]
-        if kind is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(self.src, name, f"expected a number, got {value!r}")
-            value = float(value)
-            if not math.isfinite(value):
-                raise InputError(self.src, name, "must be finite")
-        elif kind is int:
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise InputError(self.src, name, f"expected an integer, got {value!r}")
-        elif not isinstance(value, kind):
-            raise InputError(self.src, name, f"expected {kind.__name__}, got {value!r}")
-        if positive and value <= 0:
-            raise InputError(self.src, name, f"must be positive, got {value}")
-        if nonneg and value < 0:
-            raise InputError(self.src, name, f"must not be negative, got {value}")
-        return value
+    p = ChairParameters()
+    c, s = math.cos(start[2]), math.sin(start[2])
+    dx, dy = person.waypoints[0, :2] - start[:2]
+    fx, fy = c * dx + s * dy, -s * dx + c * dy  # in the chair frame
+    ex = max(-p.rear - fx, 0.0, fx - p.front)
+    ey = max(abs(fy) - p.width / 2, 0.0)
+    if math.hypot(ex, ey) <= person.radius:
+        raise InputError(src, "person.waypoints", "the person's first position overlaps the "
+                         "chair at its start pose")
 
 
 # --------------------------------------------------------------------------- random rooms

@@ -7,7 +7,7 @@ import argparse
 import json
 import sys
 
-from wheelchair_twin.twin.atomic import atomic_write_text
+from wheelchair_twin.pipeline.cli.options import console, output_file
 from wheelchair_twin.twin.errors import InputError
 
 
@@ -15,33 +15,48 @@ def register(sub: argparse._SubParsersAction) -> None:
     from wheelchair_twin.pipeline.bench import SECTIONS
 
     p = sub.add_parser("bench", help="speed benchmarks, measured side by side in one run")
-    p.add_argument("--json", help="write the results as JSON here")
-    p.add_argument("--only", nargs="*", metavar="SECTION",
+    p.add_argument("--json", metavar="OUT", type=output_file("--json"),
+                   help="write the results as JSON here (- for stdout)")
+    p.add_argument("--only", nargs="+", metavar="SECTION", type=_section(SECTIONS),
                    help=f"bench sections to run (of: {', '.join(SECTIONS)})")
     p.set_defaults(func=cmd_bench)
+
+
+def _section(sections):
+    def parse(text: str) -> str:
+        name = text.split(".")[-1]
+        if name not in sections:
+            raise InputError("<argument>", "--only", f"no bench section {text!r}; the "
+                             f"sections are {', '.join(sections)}")
+        return name
+
+    parse.__name__ = "section"
+    return parse
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     import importlib
 
     from wheelchair_twin.pipeline.bench import SECTIONS
+    from wheelchair_twin.twin.progress import Progress, quiet
 
-    only = [s.split(".")[-1] for s in (args.only or [])]
-    unknown = [s for s in only if s not in SECTIONS]
-    if unknown:
-        raise InputError("<argument>", "--only", f"no bench section {', '.join(unknown)}; "
-                         f"the sections are {', '.join(SECTIONS)}")
+    only = args.only or []
+    names = [n for n in SECTIONS if not only or n in only]
     results: dict = {}
-    for name in SECTIONS:
-        if only and name not in only:
-            continue
-        print(f"running bench {name} …", file=sys.stderr)
-        results.update(importlib.import_module(f"wheelchair_twin.pipeline.bench.{name}").run())
+    with Progress(f"bench {len(names)} sections") as bar:
+        for i, name in enumerate(names):
+            bar(i / len(names))
+            if not quiet():
+                print(f"running bench {name} …", file=sys.stderr)
+            module = importlib.import_module(f"wheelchair_twin.pipeline.bench.{name}")
+            results.update(module.run())
+        bar(1.0)
     width = max((len(k) for k in results), default=0)
+    say = console(args)
     for key, value in results.items():
         shown = json.dumps(value) if isinstance(value, dict) else (
             f"{value:.4g}" if isinstance(value, float) else str(value))
-        print(f"{key:{width}s}  {shown}")
+        print(f"{key:{width}s}  {shown}", file=say)
     if args.json:
-        atomic_write_text(args.json, json.dumps(results, indent=2) + "\n")
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
     return 0

@@ -1,6 +1,8 @@
 """``wheelchair-twin perceive LOG``: lines, corners and doorways of every scan of a real
 laser log (CARMEN ``FLASER`` lines, e.g. the Intel lab and ACES logs), with counts and
-timings, and pictures of the scans in which doorways were found (paper §II-B)."""
+timings, and pictures of the scans in which doorways were found (paper §II-B).
+
+``DESCRIPTION`` is the same as plain text for ``--help`` (no reStructuredText marks)."""
 
 from __future__ import annotations
 
@@ -10,20 +12,52 @@ import time
 from collections import Counter
 from pathlib import Path
 
+from wheelchair_twin.pipeline.cli.options import (
+    console,
+    input_path,
+    number,
+    output_file,
+    output_folder,
+)
 from wheelchair_twin.twin.errors import InputError
+from wheelchair_twin.twin.schema import Number
+
+DESCRIPTION = ("Lines, corners and doorways of every scan of a real laser log (CARMEN "
+               "FLASER lines, e.g. the Intel lab and ACES logs), with counts and timings, "
+               "and pictures of the scans in which doorways were found (paper §II-B).")
+MAX_PLOTS = Number(lo=0, hi=10_000, integer=True, doc="pictures at most")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("perceive", help="lines, corners and doorways of a CARMEN laser log",
-                       description=__doc__)
-    p.add_argument("log", help="CARMEN log (.log or .log.gz) with FLASER lines")
-    p.add_argument("--plot", metavar="DIR", help="draw scans with doorways (PNG) into DIR")
-    p.add_argument("--max-plots", type=int, default=6, metavar="N",
-                   help="at most N pictures, spread over the log (default 6)")
-    p.add_argument("--json", metavar="OUT", help="the counts and timings as JSON")
+                       description=DESCRIPTION)
+    p.add_argument("log", type=input_path("LOG"),
+                   help="CARMEN log (.log or .log.gz) with FLASER lines")
+    p.add_argument("--plot", metavar="DIR", type=output_folder("--plot"),
+                   help="draw scans with doorways (PNG) into DIR")
+    p.add_argument("--max-plots", type=number("--max-plots", MAX_PLOTS), default=6,
+                   metavar="N", help="at most N pictures, spread over the log (default 6)")
+    p.add_argument("--json", metavar="OUT", type=output_file("--json", (".json",)),
+                   help="the counts and timings as JSON (- for stdout)")
     p.add_argument("--twin-params", action="store_true",
                    help="the twin's extraction settings (default: those for SICK logs)")
     p.set_defaults(func=cmd_perceive)
+
+
+def _read(path: Path, read_scans) -> list:
+    """The scans of ``path``; a damaged file is an :class:`InputError`, not a traceback."""
+    import gzip
+    import zlib
+
+    try:
+        return read_scans(path)
+    except (EOFError, gzip.BadGzipFile, zlib.error) as exc:
+        raise InputError(path, "", "truncated or not a gzip file "
+                         f"({type(exc).__name__}: {exc})") from None
+    except UnicodeDecodeError as exc:  # pragma: no cover - read with errors="replace"
+        raise InputError(path, "", f"not a text file ({exc})") from None
+    except OSError as exc:
+        raise InputError(path, "", f"cannot read: {exc.strerror or exc}") from None
 
 
 def cmd_perceive(args: argparse.Namespace) -> int:
@@ -31,25 +65,28 @@ def cmd_perceive(args: argparse.Namespace) -> int:
     from wheelchair_twin.pipeline.perception.doorway import detect_all
     from wheelchair_twin.pipeline.perception.features import FeatureParams, extract
     from wheelchair_twin.pipeline.warmup import warm_up
-    from wheelchair_twin.twin.atomic import atomic_write_text
+    from wheelchair_twin.twin.progress import Progress
 
     path = Path(args.log)
-    if not path.is_file():
-        raise InputError(path, "LOG", "no such file")
-    if args.max_plots < 0:
-        raise InputError("<argument>", "--max-plots", "must not be negative")
-    if args.json and Path(args.json).suffix.lower() != ".json":
-        raise InputError(args.json, "--json", "use a .json file name")
-    scans = read_scans(path)
+    say = console(args)
+    scans = _read(path, read_scans)
     if not scans:
         raise InputError(path, "FLASER", "no laser scans in the file")
+    import numpy as np
+
+    if not any(np.isfinite(s.ranges).any() for s in scans):
+        raise InputError(path, "FLASER", "no range below the 79.9 m no-return limit in any "
+                         "scan: are the ranges in millimetres? CARMEN logs give metres")
     params = FeatureParams() if args.twin_params else REAL_PARAMS
     warm_up()
     lines = corners = 0
     kinds: Counter[str] = Counter()
     with_doors = []
     t_extract = t_detect = 0.0
+    bar = Progress(f"perceive {len(scans)} scans")
     for i, s in enumerate(scans):
+        if i % 50 == 0:
+            bar(i / len(scans))
         t0 = time.perf_counter()
         f = extract(s, params)
         t1 = time.perf_counter()
@@ -61,6 +98,7 @@ def cmd_perceive(args: argparse.Namespace) -> int:
         kinds.update(d.disposition for d in doors)
         if doors:
             with_doors.append((i, f, doors))
+    bar.close()
     n = len(scans)
     doc = {
         "log": str(path), "scans": n, "beams": int(scans[0].ranges.size),
@@ -69,12 +107,13 @@ def cmd_perceive(args: argparse.Namespace) -> int:
         "doors_by_disposition": dict(sorted(kinds.items())),
         "extract_ms_per_scan": 1e3 * t_extract / n, "detect_ms_per_scan": 1e3 * t_detect / n,
     }
-    print(f"{path.name}: {n} scans of {doc['beams']} beams")
-    print(f"  lines    {doc['lines_per_scan']:.1f} a scan, corners {doc['corners_per_scan']:.1f}")
+    print(f"{path.name}: {n} scans of {doc['beams']} beams", file=say)
+    print(f"  lines    {doc['lines_per_scan']:.1f} a scan, corners "
+          f"{doc['corners_per_scan']:.1f}", file=say)
     by = ", ".join(f"{k} {v}" for k, v in doc["doors_by_disposition"].items()) or "none"
-    print(f"  doorways {doc['doors']} in {len(with_doors)} scans ({by})")
+    print(f"  doorways {doc['doors']} in {len(with_doors)} scans ({by})", file=say)
     print(f"  time     extraction {doc['extract_ms_per_scan']:.3f} ms, doorways "
-          f"{doc['detect_ms_per_scan']:.3f} ms a scan")
+          f"{doc['detect_ms_per_scan']:.3f} ms a scan", file=say)
     if args.plot and with_doors and args.max_plots:
         from wheelchair_twin.pipeline.view.plot_scan import plot_scan
 
@@ -84,7 +123,7 @@ def cmd_perceive(args: argparse.Namespace) -> int:
         for i, f, doors in picks:
             plot_scan(scans[i], f, doors, out / f"scan-{i:05d}.png",
                       title=f"{path.name}, scan {i}: {len(doors)} doorway(s)")
-        print(f"  pictures {k} in {out}/")
+        print(f"  pictures {k} in {out}/", file=say)
     if args.json:
-        atomic_write_text(args.json, json.dumps(doc, indent=2) + "\n")
+        args.json.write_text(json.dumps(doc, indent=2) + "\n")
     return 0

@@ -5,10 +5,19 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
+from wheelchair_twin.pipeline.cli.options import (
+    console,
+    input_path,
+    number,
+    output_file,
+)
 from wheelchair_twin.pipeline.cli.scenario_args import load_scenario
 from wheelchair_twin.twin.errors import InputError
+from wheelchair_twin.twin.schema import OCCUPANT_MASS, SEED
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,18 +28,25 @@ def register(sub: argparse._SubParsersAction) -> None:
         "1 when it did not, 2 on bad input.")
     p.add_argument("scenario", metavar="SCENARIO|FILE.toml",
                    help="preset name (see `wheelchair-twin scenarios`) or scenario file")
-    p.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
-    p.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
-    p.add_argument("--log", metavar="RUN.mcap|RUN.csv", help="log commands, encoders, scans")
-    p.add_argument("--chair", metavar="CHAIR.xml", help="chair MJCF (wheelchair-twin calibrate)")
-    p.add_argument("--occupant-mass", type=float, help="occupant mass of the default chair (kg)")
-    p.add_argument("--gains", metavar="GAINS.toml", help="controller gains file")
+    p.add_argument("--seed", type=number("--seed", SEED),
+                   help="noise seed (default: the scenario's)")
+    p.add_argument("--json", metavar="OUT", type=output_file("--json"),
+                   help="write the metrics as JSON (- for stdout)")
+    p.add_argument("--log", metavar="RUN.mcap|RUN.csv",
+                   type=output_file("--log", (".csv", ".mcap")),
+                   help="log commands, encoders, scans (- for CSV on stdout)")
+    p.add_argument("--chair", metavar="CHAIR.xml", type=input_path("--chair"),
+                   help="chair MJCF (wheelchair-twin calibrate)")
+    p.add_argument("--occupant-mass", type=number("--occupant-mass", OCCUPANT_MASS),
+                   help="occupant mass of the default chair (kg)")
+    p.add_argument("--gains", metavar="GAINS.toml", type=input_path("--gains"),
+                   help="controller gains file")
     p.add_argument("--gain-set", help="which [gains.NAME] of the file (default: the first)")
     p.add_argument("--localization", choices=("slam", "odometry"), default="slam",
                    help="pose source: the paper's SLAM (default) or encoder odometry")
     p.add_argument("--no-adapt", action="store_true", help="keep θ̂ fixed at θ̂0")
-    p.add_argument("--plot", metavar="RUN.png", help="draw the run from above")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--plot", metavar="RUN.png", type=output_file("--plot", (".png",)),
+                   help="draw the run from above (- for PNG on stdout)")
     from wheelchair_twin.pipeline.cli.view import (
         add_run_arguments,  # --meshcat, --record (pipeline.view.meshcat)
     )
@@ -45,11 +61,11 @@ def build_config(args: argparse.Namespace):
     if args.gains:
         from wheelchair_twin.pipeline.sweeps.gains import load_gains
 
-        gf = load_gains(args.gains)
+        gf = load_gains(args.gains, "--gains")
         names = [s.name for s in gf.sets]
         if args.gain_set and args.gain_set not in names:
-            raise InputError(args.gains, "gains", f"no gain set {args.gain_set!r}; "
-                             f"the file has {', '.join(names)}")
+            raise InputError("<argument>", "--gain-set", f"no gain set {args.gain_set!r} in "
+                             f"{args.gains}; it has {', '.join(names)}")
         chosen = next(s for s in gf.sets if s.name == (args.gain_set or names[0]))
         cfg = chosen.config
     else:
@@ -87,41 +103,55 @@ def summary(result) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from wheelchair_twin.pipeline.evaluation.run import run_scenario
-    from wheelchair_twin.twin.atomic import atomic_write_text
     from wheelchair_twin.twin.progress import Progress
 
-    if args.log and Path(args.log).suffix.lower() not in (".csv", ".mcap"):
-        raise InputError(args.log, "--log", "use a .csv or .mcap file name")
-    if args.plot and Path(args.plot).suffix.lower() != ".png":
-        raise InputError(args.plot, "--plot", "use a .png file name")
-    sc = load_scenario(args)
+    if args.gain_set is not None and args.gains is None:
+        raise InputError("<argument>", "--gain-set", "needs --gains FILE")
+    sc = load_scenario(args, preflight=True)
     cfg = build_config(args)
-    log = None
-    if args.log:
-        from wheelchair_twin.twin.logs import TRUTH_COLUMNS, LogWriter
-
-        log = LogWriter(args.log, extra_columns=TRUTH_COLUMNS)
     from wheelchair_twin.pipeline.cli.view import run_view
     from wheelchair_twin.pipeline.warmup import warm_up
 
     warm_up()  # says so when it compiles (the first run after an install)
-    try:
-        with run_view(args) as on_step, \
-                Progress(f"run {sc.name}", enabled=None if not args.quiet else False) as bar:
+    with run_view(args) as view:
+        with _log(args) as log, Progress(f"run {sc.name}") as bar:
             result = run_scenario(sc, seed=args.seed, config=cfg, log=log, progress=bar,
-                                  on_step=on_step)
-    except BaseException as exc:
-        if log is not None:
-            log.abort(exc)
-        raise
-    if log is not None:
-        log.close()
-    print(summary(result))
-    if args.json:
-        atomic_write_text(args.json, json.dumps(result.metrics.to_dict(), indent=2) + "\n")
-    if args.plot:
-        from wheelchair_twin.pipeline.view.plot_run import plot_run
+                                  on_step=view.on_step)
+        view.finish()
+        print(summary(result), file=console(args))
+        if args.json:
+            args.json.write_text(json.dumps(result.metrics.to_dict(), indent=2) + "\n")
+        if args.plot:
+            from wheelchair_twin.pipeline.view.plot_run import plot_run
 
-        plot_run(result, args.plot)
+            plot_run(result, args.plot)
+        view.linger()
     m = result.metrics
     return 0 if (m.crossed and not m.collision) else 1
+
+
+@contextmanager
+def _log(args: argparse.Namespace) -> Iterator:
+    """The run's :class:`twin.logs.LogWriter` (None without ``--log``): finished when the
+    run ends, discarded when it raises. ``--log -`` writes CSV to stdout once the run is
+    complete (through a temporary file, so that stdout gets all of it or nothing)."""
+    if args.log is None:
+        yield None
+        return
+    from wheelchair_twin.twin.logs import TRUTH_COLUMNS, LogWriter
+
+    if args.log.to_stdout:
+        import shutil
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="wheelchair-twin-") as tmp:
+            path = Path(tmp) / "run.csv"
+            with LogWriter(path, extra_columns=TRUTH_COLUMNS) as log:
+                yield log
+            from wheelchair_twin.twin.atomic import atomic_write
+
+            with open(path, "rb") as src, atomic_write("-", "wb", field="--log") as dst:
+                shutil.copyfileobj(src, dst)
+        return
+    with LogWriter(args.log.text, extra_columns=TRUTH_COLUMNS) as log:
+        yield log

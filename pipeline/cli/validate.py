@@ -20,7 +20,20 @@ import shlex
 import sys
 from pathlib import Path
 
+from wheelchair_twin.pipeline.cli.options import (
+    console,
+    input_path,
+    number,
+    output_file,
+    output_folder,
+)
 from wheelchair_twin.twin.errors import InputError
+from wheelchair_twin.twin.schema import SEED, Number
+
+RUNS = Number(lo=1, hi=100_000, integer=True, doc="runs per gain set")
+WORKERS = Number(lo=0, hi=1024, integer=True, doc="local worker processes")
+CHUNK = Number(lo=1, hi=10_000, integer=True, doc="runs a chunk")
+WORST = Number(lo=0, hi=1000, integer=True, doc="worst seeds listed")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,20 +43,24 @@ def register(sub: argparse._SubParsersAction) -> None:
         "distribution and judge it against the file's criteria: success rate (with a 95 % "
         "Wilson interval), zero collisions, comfort limits in every crossed run. Exit 0 "
         "when every set passes, 1 when one fails, 2 on bad input, 130 on Ctrl-C.")
-    p.add_argument("gains", metavar="GAINS.toml", help="gains file (models/gains/example.toml)")
-    p.add_argument("--runs", type=int, help="runs per gain set (default: the file's `runs`)")
-    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count; "
-                   "0 runs in this process)")
+    p.add_argument("gains", metavar="GAINS.toml", type=input_path("GAINS.toml"),
+                   help="gains file (models/gains/example.toml)")
+    p.add_argument("--runs", type=number("--runs", RUNS),
+                   help="runs per gain set (default: the file's `runs`)")
+    p.add_argument("--workers", type=number("--workers", WORKERS),
+                   help="local worker processes (default: CPU count; 0 runs in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on a Dask cluster (tcp://host:8786; needs the `cluster` extra)")
-    p.add_argument("--chunk", type=int, help="runs sent to a worker at a time (default: auto)")
-    p.add_argument("--json", metavar="OUT", help="write verdicts and every run as JSON")
-    p.add_argument("--report", metavar="DIR", help="write plots, summary.json, runs.csv and "
-                   "replay scenario files here")
-    p.add_argument("--seed-offset", type=int, default=0, metavar="K",
-                   help="use seeds K … K+runs−1 (default 0)")
-    p.add_argument("--worst", type=int, default=5, help="worst seeds listed per set")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--chunk", type=number("--chunk", CHUNK),
+                   help="runs sent to a worker at a time (default: auto)")
+    p.add_argument("--json", metavar="OUT", type=output_file("--json", (".json",)),
+                   help="write verdicts and every run as JSON (- for stdout)")
+    p.add_argument("--report", metavar="DIR", type=output_folder("--report"),
+                   help="write plots, summary.json, runs.csv and replay scenario files here")
+    p.add_argument("--seed-offset", type=number("--seed-offset", SEED), default=0,
+                   metavar="K", help="use seeds K … K+runs−1 (default 0)")
+    p.add_argument("--worst", type=number("--worst", WORST), default=5,
+                   help="worst seeds listed per set (default 5)")
     p.set_defaults(func=cmd_validate)
 
 
@@ -224,20 +241,17 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from wheelchair_twin.pipeline.sweeps.replay import scenario_toml
     from wheelchair_twin.pipeline.sweeps.runner import make_tasks, run_sweep
     from wheelchair_twin.pipeline.sweeps.verdict import judge
+    from wheelchair_twin.twin import interrupts
     from wheelchair_twin.twin.atomic import atomic_write_text
     from wheelchair_twin.twin.progress import Progress
 
-    gf = load_gains(args.gains)
+    gf = load_gains(args.gains, "GAINS.toml")
     runs = gf.runs if args.runs is None else args.runs
-    if runs <= 0:
-        raise InputError("<argument>", "--runs", "must be positive")
-    if args.workers is not None and args.workers < 0:
-        raise InputError("<argument>", "--workers", "must not be negative")
-    if args.chunk is not None and args.chunk <= 0:
-        raise InputError("<argument>", "--chunk", "must be positive")
-    if args.json and Path(args.json).suffix.lower() != ".json":
-        raise InputError(args.json, "--json", "use a .json file name")
+    if args.seed_offset + runs - 1 > SEED.hi:
+        raise InputError("<argument>", "--seed-offset", f"the seeds K … K+runs−1 must stay "
+                         f"≤ {SEED.hi}")
     tasks = make_tasks(gf.sets, gf.scenarios, runs, seed_offset=args.seed_offset)
+    say = console(args)
 
     def on_row(row: dict) -> None:
         if row.get("error"):
@@ -248,10 +262,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
         from wheelchair_twin.pipeline.warmup import warm_up
 
         warm_up()  # compile here once, so that the pool's workers load the cache
-    with Progress(f"validate {len(tasks)} runs",
-                  enabled=None if not args.quiet else False) as bar:
+    interrupts.raise_if_pending()  # a signal in the warm-up: no sweep, no output
+    with Progress(f"validate {len(tasks)} runs") as bar:
         res = run_sweep(tasks, workers=args.workers, scheduler=args.scheduler,
                         chunk=args.chunk, progress=bar, on_row=on_row)
+    # the sweep stopped on a signal and kept its rows: the outputs below describe those
+    # (the README's promise); a second signal while they are written stops that too
+    signum = interrupts.acknowledge() if res.interrupted else None
     verdicts = [judge(s.name, [r for r in res.rows if r["gain_set"] == s.name], gf.criteria,
                       worst=args.worst) for s in gf.sets]
     loc = {s.name: s.config.localization for s in gf.sets}
@@ -260,7 +277,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         for w in v.worst:
             if report is not None:
                 f = report / "replay" / f"{v.gain_set}-seed{w['seed']}.toml"
-                atomic_write_text(f, scenario_toml(gf.scenarios.scenario(w["seed"])))
+                atomic_write_text(f, scenario_toml(gf.scenarios.scenario(w["seed"])),
+                                  field="--report")
                 w["scenario_file"] = str(f)
                 w["replay"] = replay_command(f, gf.path, v.gain_set, loc[v.gain_set])
             else:
@@ -269,7 +287,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     if report is None and any(v.worst for v in verdicts):
         text += "\n\n(pass --report DIR to write each worst seed's scenario file and its " \
             "replay command)"
-    print(text)
+    print(text, file=say)
     doc = _clean({
         "gains_file": str(gf.path), "runs_per_set": runs, "seed_offset": args.seed_offset,
         "backend": res.backend, "workers": res.workers, "wall_s": res.wall_s,
@@ -279,15 +297,15 @@ def cmd_validate(args: argparse.Namespace) -> int:
     })
     body = json.dumps(doc, indent=2, allow_nan=False) + "\n"
     if args.json:
-        atomic_write_text(args.json, body)
+        args.json.write_text(body)
     if report is not None:
-        atomic_write_text(report / "summary.json", body)
-        atomic_write_text(report / "runs.csv", csv_text(res.rows))
-        atomic_write_text(report / "summary.txt", text + "\n")
+        atomic_write_text(report / "summary.json", body, field="--report")
+        atomic_write_text(report / "runs.csv", csv_text(res.rows), field="--report")
+        atomic_write_text(report / "summary.txt", text + "\n", field="--report")
         if res.rows:
             plot_report(res.rows, verdicts, report)
         print(f"report in {report}/ (summary.json, runs.csv, histograms.png, "
-              "vs_door_width.png, by_disposition.png, replay/)")
+              "vs_door_width.png, by_disposition.png, replay/)", file=say)
     if res.interrupted:
-        return 130
+        return interrupts.exit_code(signum or 2)
     return 0 if all(v.passed for v in verdicts) else 1

@@ -11,20 +11,25 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 
-from wheelchair_twin.twin.errors import InputError
+from wheelchair_twin.pipeline.cli.options import console, number, output_file
+from wheelchair_twin.twin.schema import Number
 
 DEFAULT_HOST = "127.0.0.1"
+HTML = (".html", ".htm")
+#: a TCP port to listen on (0: any free one is not offered; leave --port out for that)
+PORT = Number(lo=1, hi=65535, integer=True, doc="TCP port")
+#: how long ``view`` serves
+SECONDS = Number(lo=0.0, hi=86400.0, unit="s", doc="serving time")
 
 
 def add_server_arguments(p: argparse.ArgumentParser) -> None:
     """--host and --port of the meshcat server."""
     p.add_argument("--host", default=DEFAULT_HOST,
                    help="address the meshcat server binds to (default 127.0.0.1)")
-    p.add_argument("--port", type=int,
+    p.add_argument("--port", type=number("--port", PORT),
                    help="HTTP port of the viewer (default: the first free from 7000)")
 
 
@@ -35,8 +40,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="serve the run live in the browser (prints the URL)")
     g.add_argument("--no-realtime", action="store_true",
                    help="with --meshcat: run as fast as possible, not paced to real time")
-    g.add_argument("--record", metavar="RUN.html",
-                   help="write the run as one self-contained HTML animation")
+    g.add_argument("--record", metavar="RUN.html", type=output_file("--record", HTML),
+                   help="write the run as one self-contained HTML animation (- for stdout)")
     add_server_arguments(g)
 
 
@@ -48,40 +53,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", metavar="SCENARIO|FILE",
                    help="preset name (see `wheelchair-twin scenarios`) or scenario file")
     add_server_arguments(p)
-    p.add_argument("--record", metavar="OUT.html", help="write the scene as HTML and exit")
-    p.add_argument("--seconds", type=float,
+    p.add_argument("--record", metavar="OUT.html", type=output_file("--record", HTML),
+                   help="write the scene as HTML and exit (- for stdout)")
+    p.add_argument("--seconds", type=number("--seconds", SECONDS),
                    help="serve this long, then stop (default: until Ctrl-C)")
     p.set_defaults(func=cmd_view)
 
 
-def _check_html(path: str, flag: str) -> Path:
-    out = Path(path)
-    if out.suffix.lower() not in (".html", ".htm"):
-        raise InputError(path, flag, "use an .html file name")
-    if not out.parent.exists():
-        raise InputError(path, flag, f"directory {out.parent} does not exist")
-    return out
-
-
-def _serve(host: str, port: int | None):
+def _serve(host: str, port: int | None, stream=None):
     from wheelchair_twin.pipeline.view.server import MeshcatServer
 
     server = MeshcatServer(host=host, port=port)
-    print(f"meshcat: {server.web_url}", flush=True)
+    print(f"meshcat: {server.web_url}", file=stream or sys.stdout, flush=True)
     return server
 
 
 def _linger(seconds: float | None) -> None:
-    """Keep the server up: ``seconds`` long, or until Ctrl-C."""
-    try:
-        if seconds is not None:
-            time.sleep(max(0.0, seconds))
-        else:
-            print("serving; Ctrl-C to stop", file=sys.stderr, flush=True)
-            while True:
-                time.sleep(3600)
-    except KeyboardInterrupt:
-        pass
+    """Keep the server up: ``seconds`` long, or until a signal (Ctrl-C: exit code 130,
+    like every command; the outputs are written before)."""
+    if seconds is not None:
+        time.sleep(max(0.0, seconds))
+        return
+    from wheelchair_twin.twin.progress import quiet
+
+    if not quiet():
+        print("serving; Ctrl-C to stop", file=sys.stderr, flush=True)
+    while True:
+        time.sleep(3600)
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -91,60 +89,72 @@ def cmd_view(args: argparse.Namespace) -> int:
     from wheelchair_twin.twin.scenario import load
     from wheelchair_twin.twin.sim import Twin
 
-    if args.seconds is not None and not args.seconds >= 0:
-        raise InputError("<argument>", "--seconds", "must be ≥ 0")
-    out = _check_html(args.record, "--record") if args.record else None
+    out = args.record
     tw = Twin(load(args.scenario), laser=False)
     scene = MeshcatScene(tw.model)
     if out is not None:
         import meshcat
-        from wheelchair_twin.twin.atomic import atomic_write_text
 
         win = RecordingWindow()
         vis = meshcat.Visualizer(window=win)
         scene.draw(vis, tw.data)
         setup_camera(vis, scene)
-        atomic_write_text(out, vis.static_html())
-        print(f"wrote {out}")
+        out.write_text(vis.static_html())
+        print(f"wrote {out}", file=console(args))
         return 0
-    with _serve(args.host, args.port) as server:
+    with _serve(args.host, args.port, console(args)) as server:
         scene.draw(server.vis, tw.data)
         setup_camera(server.vis, scene)
         _linger(args.seconds)
     return 0
 
 
-@contextmanager
-def run_view(args: argparse.Namespace) -> Iterator[Callable | None]:
-    """The ``on_step`` hook that ``run``'s view options ask for (None without them).
+class RunView:
+    """What ``run``'s view options ask for: :attr:`on_step` (None without them) for
+    :func:`pipeline.evaluation.run.run_scenario`, :meth:`finish` to write ``--record``
+    after the run, :meth:`linger` to keep ``--meshcat`` up at the end (in a terminal,
+    until Ctrl-C), :meth:`close` to stop the server whatever happened."""
 
-    The server (``--meshcat``) is stopped on the way out, whatever happens; the
-    recording (``--record``) is written when the run ends normally.
-    """
-    from wheelchair_twin.pipeline.view.live import LiveView
-    from wheelchair_twin.pipeline.view.recorder import Recorder
+    def __init__(self, args: argparse.Namespace) -> None:
+        from wheelchair_twin.pipeline.view.live import LiveView
+        from wheelchair_twin.pipeline.view.recorder import Recorder
 
-    out = _check_html(args.record, "--record") if getattr(args, "record", None) else None
-    live = getattr(args, "meshcat", False)
-    if not live and out is None:
-        yield None
-        return
-    rec = Recorder() if out is not None else None
-    server = _serve(args.host, args.port) if live else None
-    try:
-        view = LiveView(server.vis, realtime=not args.no_realtime) if server else None
-        hooks = [h for h in (view, rec) if h is not None]
+        self.args = args
+        self.out = getattr(args, "record", None)
+        live = getattr(args, "meshcat", False)
+        self.rec = Recorder() if self.out is not None else None
+        self.server = _serve(args.host, args.port, console(args)) if live else None
+        view = LiveView(self.server.vis, realtime=not args.no_realtime) \
+            if self.server else None
+        self._hooks = [h for h in (view, self.rec) if h is not None]
+        self.on_step = self._step if self._hooks else None
 
-        def on_step(twin, pipe, sample) -> None:
-            for h in hooks:
-                h(twin, pipe, sample)
+    def _step(self, twin, pipe, sample) -> None:
+        for h in self._hooks:
+            h(twin, pipe, sample)
 
-        yield on_step
-        if rec is not None and rec.steps:
-            rec.write(out)
-            print(f"wrote {out}")
-        if server is not None and sys.stdin.isatty():
+    def finish(self) -> None:
+        """Write the recording (``--record``) of the run that ended normally."""
+        if self.rec is not None and self.rec.steps:
+            self.rec.write(self.out)
+            print(f"wrote {self.out}", file=console(self.args))
+
+    def linger(self) -> None:
+        """With ``--meshcat`` in a terminal: keep serving until Ctrl-C."""
+        if self.server is not None and sys.stdin.isatty():
             _linger(None)
+
+    def close(self) -> None:
+        if self.server is not None:
+            self.server.close()
+            self.server = None
+
+
+@contextmanager
+def run_view(args: argparse.Namespace) -> Iterator[RunView]:
+    """A :class:`RunView` whose server is stopped on the way out, whatever happens."""
+    view = RunView(args)
+    try:
+        yield view
     finally:
-        if server is not None:
-            server.close()
+        view.close()

@@ -56,13 +56,102 @@ from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
 from wheelchair_twin.pipeline.loop import LoopConfig
 from wheelchair_twin.pipeline.planning.trajectory import Limits
 from wheelchair_twin.twin.errors import InputError, read_toml
+from wheelchair_twin.twin.scenario import DISPOSITIONS, MIN_DOOR_WIDTH
+from wheelchair_twin.twin.schema import (
+    OCCUPANT_MASS,
+    REQUIRED,
+    THETA,
+    Choice,
+    Choices,
+    Flag,
+    Named,
+    Number,
+    OneOf,
+    Span,
+    Table,
+    Vector,
+)
 
-GAIN_KEYS = {"K1", "K2", "KA1", "KA2", "C_V3", "S_A", "theta_floor", "theta0", "adapt",
-             "switching", "v_max", "v_slow", "a_max", "j_max", "localization"}
-SCENARIO_KEYS = {"door_width", "dispositions", "start_distance", "heading_offset_deg",
-                 "person_probability", "occupant_mass", "range_sigma", "dropout"}
-CRITERIA_KEYS = {"success_rate", "collisions"} | {f.name for f in
-                                                  dataclasses.fields(ComfortLimits)}
+# --------------------------------------------------------------------------- the schema
+
+_KA = Number(lo=0.0, hi=1e7)
+_SPEED = Number(lo=0.0, hi=2.0, lo_open=True, unit="m/s")
+
+#: one ``[gains.NAME]`` table; every field optional (the defaults of
+#: :class:`pipeline.control.Gains` and :class:`pipeline.planning.trajectory.Limits`)
+GAIN_SET = Table(fields={
+    "K1": Vector(n=2, item=Number(lo=0.0, hi=100.0, lo_open=True, unit="1/s"),
+                 doc="diagonal of K1, velocity-error gain (default [6, 6])"),
+    "K2": Vector(n=2, item=Number(lo=0.0, hi=1000.0, lo_open=True, unit="1/s²"),
+                 doc="diagonal of K2, position-error gain (default [9, 9])"),
+    "KA1": OneOf(choices=(_KA, Vector(n=6, item=_KA)),
+                 doc="K_A1⁻¹ (Con = 1): × the per-parameter scale, or its 6 diagonal "
+                 "values (default 20)"),
+    "KA2": OneOf(choices=(_KA, Vector(n=6, item=_KA)),
+                 doc="K_A2⁻¹ (Con = 2), likewise (default 200)"),
+    "C_V3": Number(lo=0.0, hi=1.0, lo_open=True, doc="dead-zone threshold on V_eT "
+                   "(default 2e-4)"),
+    "S_A": Number(lo=0.0, hi=5.0, lo_open=True, unit="m",
+                  doc="radius of the set S_A (default 0.15)"),
+    "theta_floor": Vector(n=2, item=Number(lo=0.0, hi=10.0, lo_open=True, unit="s"),
+                          doc="projection floors l1, l2 of θ̂1, θ̂2 (default [0.1, 0.005])"),
+    "theta0": dataclasses.replace(THETA, doc="initial θ̂ (default: the 55 kg chair), above "
+                                  "the floors"),
+    "adapt": Flag(default=True, doc="adapt θ̂ (false: fixed θ̂0)"),
+    "switching": Flag(default=True, doc="switching logic Con = 1 → 2 → 3 ↔ 2"),
+    "v_max": dataclasses.replace(_SPEED, doc="cruise speed of the trajectory (default 0.8)"),
+    "v_slow": dataclasses.replace(_SPEED, doc="speed near the doorway, ≤ v_max "
+                                  "(default 0.45)"),
+    "a_max": Number(lo=0.0, hi=5.0, lo_open=True, unit="m/s²",
+                    doc="planned acceleration limit (default 1.0)"),
+    "j_max": Number(lo=0.0, hi=50.0, lo_open=True, unit="m/s³",
+                    doc="planned jerk limit (default 2.0)"),
+    "localization": Choice(options=("slam", "odometry"), default="slam",
+                           doc="pose source of the loop"),
+})
+#: the ``[scenarios]`` table (the defaults of :class:`ScenarioDistribution`)
+SCENARIOS = Table(default={}, fields={
+    "door_width": Span(item=Number(lo=MIN_DOOR_WIDTH, hi=4.0, unit="m"), default=(0.8, 1.1),
+                       doc="door width, uniform"),
+    "dispositions": Choices(options=DISPOSITIONS, default=DISPOSITIONS,
+                            doc="door placements drawn from (paper Fig. 3)"),
+    "start_distance": Span(item=Number(lo=1.0, hi=20.0, unit="m"), default=(2.0, 6.0),
+                           doc="axle centre to the door's midpoint at the start"),
+    "heading_offset_deg": Number(lo=0.0, hi=90.0, unit="°", default=45.0,
+                                 doc="start heading within ± this of the bearing to the door"),
+    "person_probability": Number(lo=0.0, hi=1.0, default=0.33,
+                                 doc="chance of a person crossing the doorway"),
+    "occupant_mass": Span(item=OCCUPANT_MASS, default=(55.0, 125.0),
+                          doc="occupant mass, uniform"),
+    "range_sigma": Number(lo=0.0, hi=0.5, unit="m", default=0.01, doc="laser range noise σ"),
+    "dropout": Number(lo=0.0, hi=1.0, hi_open=True, default=0.0,
+                      doc="probability that a beam returns nothing"),
+})
+#: the ``[criteria]`` table (success and :class:`ComfortLimits`)
+CRITERIA = Table(default={}, fields={
+    "success_rate": Number(lo=0.0, hi=1.0, default=0.98,
+                           doc="crossed without collision, point estimate over the runs"),
+    "collisions": Number(lo=0, hi=10**9, integer=True, default=0,
+                         doc="runs with any contact allowed"),
+    "peak_accel_mps2": Number(lo=0.0, hi=20.0, lo_open=True, unit="m/s²", default=1.5,
+                              doc="peak linear acceleration of every crossed run"),
+    "peak_jerk_mps3": Number(lo=0.0, hi=1000.0, lo_open=True, unit="m/s³", default=5.0,
+                             doc="peak linear jerk"),
+    "min_clearance_m": Number(lo=0.0, hi=1.0, unit="m", default=0.02,
+                              doc="closest approach to walls, jambs, people"),
+    "max_speed_near_door_mps": Number(lo=0.0, hi=5.0, lo_open=True, unit="m/s", default=0.6,
+                                      doc="speed of h within 1 m of the doorway"),
+})
+#: a gains file
+GAINS_FILE = Table(fields={
+    "runs": Number(lo=1, hi=100_000, integer=True, default=100, doc="runs per gain set"),
+    "gains": Named(table=GAIN_SET, default=REQUIRED, doc="the gain sets"),
+    "scenarios": SCENARIOS,
+    "criteria": CRITERIA,
+})
+GAIN_KEYS = set(GAIN_SET.fields)
+SCENARIO_KEYS = set(SCENARIOS.fields)
+CRITERIA_KEYS = set(CRITERIA.fields)
 
 
 @dataclass(frozen=True)
@@ -118,167 +207,61 @@ class GainsFile:
     runs: int
 
 
-def _num(src, where: str, v, n: int | None = None, positive=False) -> float | list[float]:
-    def one(x):
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not np.isfinite(x):
-            raise InputError(src, where, f"expected a finite number, got {x!r}")
-        if positive and x <= 0:
-            raise InputError(src, where, f"must be positive, got {x}")
-        return float(x)
-
-    if n is None:
-        return one(v)
-    if not isinstance(v, list) or len(v) != n:
-        raise InputError(src, where, f"expected a list of {n} numbers")
-    return [one(x) for x in v]
-
-
 def gain_set(src: Path, name: str, d: dict) -> GainSet:
-    """A :class:`GainSet` from one ``[gains.NAME]`` table."""
-    if not isinstance(d, dict):
-        raise InputError(src, f"gains.{name}", "expected a table")
-    for k in d:
-        if k not in GAIN_KEYS:
-            raise InputError(src, f"gains.{name}.{k}",
-                             f"unknown field; expected one of {', '.join(sorted(GAIN_KEYS))}")
+    """A :class:`GainSet` from one ``[gains.NAME]`` table (raw, or as checked by
+    :data:`GAIN_SET`)."""
     w = f"gains.{name}"
+    v = GAIN_SET.check(d, src, w)
     g = Gains()
-    if "K1" in d:
-        g.K1 = np.diag(_num(src, f"{w}.K1", d["K1"], 2, positive=True))
-    if "K2" in d:
-        g.K2 = np.diag(_num(src, f"{w}.K2", d["K2"], 2, positive=True))
+    if v["K1"] is not None:
+        g.K1 = np.diag(v["K1"])
+    if v["K2"] is not None:
+        g.K2 = np.diag(v["K2"])
     for key, attr in (("KA1", "KA1_inv"), ("KA2", "KA2_inv")):
-        if key in d:
-            v = d[key]
-            if isinstance(v, list):
-                setattr(g, attr, np.diag(_num(src, f"{w}.{key}", v, 6)))
-            else:
-                setattr(g, attr, _num(src, f"{w}.{key}", v) * _adaptation_scale())
-            if np.any(np.diag(getattr(g, attr)) < 0):
-                raise InputError(src, f"{w}.{key}", "adaptation gains must not be negative")
-    if "C_V3" in d:
-        g.C_V3 = _num(src, f"{w}.C_V3", d["C_V3"], positive=True)
-    if "S_A" in d:
-        g.S_A = _num(src, f"{w}.S_A", d["S_A"], positive=True)
-    if "theta_floor" in d:
-        lo = _num(src, f"{w}.theta_floor", d["theta_floor"], 2, positive=True)
+        if isinstance(v[key], tuple):
+            setattr(g, attr, np.diag(v[key]))
+        elif v[key] is not None:
+            setattr(g, attr, v[key] * _adaptation_scale())
+    if v["C_V3"] is not None:
+        g.C_V3 = v["C_V3"]
+    if v["S_A"] is not None:
+        g.S_A = v["S_A"]
+    if v["theta_floor"] is not None:
+        lo = v["theta_floor"]
         g.l = np.array([lo[0], lo[1], 0, 0, 0, 0], float)
-    if "theta0" in d:
-        g.theta0 = np.array(_num(src, f"{w}.theta0", d["theta0"], 6))
-        if g.theta0[0] <= g.l[0] or g.theta0[1] <= g.l[1]:
-            raise InputError(src, f"{w}.theta0", "θ̂1, θ̂2 must start above the floor l")
-    for key in ("adapt", "switching"):
-        if key in d and not isinstance(d[key], bool):
-            raise InputError(src, f"{w}.{key}", "expected true or false")
-    if "switching" in d:
-        g.switching = d["switching"]
-    if "localization" in d and d["localization"] not in ("slam", "odometry"):
-        raise InputError(src, f"{w}.localization", "expected \"slam\" or \"odometry\"")
+    if v["theta0"] is not None:
+        g.theta0 = np.array(v["theta0"], float)
+    if g.theta0[0] <= g.l[0] or g.theta0[1] <= g.l[1]:
+        raise InputError(src, f"{w}.theta0", f"θ̂1, θ̂2 must start above the floors "
+                         f"l = [{g.l[0]:g}, {g.l[1]:g}] (theta_floor)")
+    g.switching = v["switching"]
     lim = Limits()
     for key in ("v_max", "v_slow", "a_max", "j_max"):
-        if key in d:
-            setattr(lim, key, _num(src, f"{w}.{key}", d[key], positive=True))
-    cfg = LoopConfig(gains=g, limits=lim, adapt=bool(d.get("adapt", True)),
-                     localization=d.get("localization", "slam"))
+        if v[key] is not None:
+            setattr(lim, key, v[key])
+    if lim.v_slow > lim.v_max:
+        raise InputError(src, f"{w}.v_slow", f"must not exceed v_max = {lim.v_max:g} m/s, "
+                         f"got {lim.v_slow:g}")
+    cfg = LoopConfig(gains=g, limits=lim, adapt=v["adapt"], localization=v["localization"])
     return GainSet(name, cfg)
 
 
-def load_gains(path: str | Path) -> GainsFile:
-    """Load and validate a gains file (module doc for the format)."""
+def load_gains(path: str | Path, field: str = "") -> GainsFile:
+    """Load and validate a gains file (module doc for the format, :data:`GAINS_FILE` for
+    the fields); ``field`` names the option that gave the path, for a missing file."""
     src = Path(path)
-    doc = read_toml(src)
-    for k in doc:
-        if k not in ("gains", "scenarios", "criteria", "runs"):
-            raise InputError(src, k, "unknown field; expected gains, scenarios, criteria, runs")
-    gains = doc.get("gains")
-    if not isinstance(gains, dict) or not gains:
-        raise InputError(src, "gains", "need at least one [gains.NAME] table")
-    sets = [gain_set(src, name, d) for name, d in gains.items()]
-    scen = doc.get("scenarios", {})
-    if not isinstance(scen, dict):
-        raise InputError(src, "scenarios", "expected a table")
-    dist = scenario_distribution(src, scen)
-    crit = doc.get("criteria", {})
-    if not isinstance(crit, dict):
-        raise InputError(src, "criteria", "expected a table")
-    for k in crit:
-        if k not in CRITERIA_KEYS:
-            raise InputError(src, f"criteria.{k}",
-                             f"unknown field; expected one of {', '.join(sorted(CRITERIA_KEYS))}")
-    comfort = ComfortLimits(**{k: _num(src, f"criteria.{k}", v) for k, v in crit.items()
-                               if k not in ("success_rate", "collisions")})
-    rate = _num(src, "criteria.success_rate", crit.get("success_rate", 0.98))
-    if not 0 <= rate <= 1:
-        raise InputError(src, "criteria.success_rate", "must lie in [0, 1]")
-    coll = crit.get("collisions", 0)
-    if isinstance(coll, bool) or not isinstance(coll, int) or coll < 0:
-        raise InputError(src, "criteria.collisions", "expected a non-negative integer")
-    runs = doc.get("runs", 100)
-    if isinstance(runs, bool) or not isinstance(runs, int) or runs <= 0:
-        raise InputError(src, "runs", "expected a positive integer")
-    return GainsFile(src, sets, dist, Criteria(rate, coll, comfort), runs)
-
-
-def _range(src, where: str, v, *, lo: float = 0.0, positive=True) -> tuple[float, float]:
-    """A number or a ``[low, high]`` pair, as a (low, high) tuple with low ≤ high."""
-    if isinstance(v, list):
-        a, b = _num(src, where, v, 2, positive=positive)
-    else:
-        a = b = _num(src, where, v, positive=positive)
-    if a > b:
-        raise InputError(src, where, f"expected [low, high] with low ≤ high, got {v}")
-    if a < lo:
-        raise InputError(src, where, f"must be at least {lo}, got {a}")
-    return (a, b)
+    doc = read_toml(src, field)
+    v = GAINS_FILE.check(doc, src)
+    sets = [gain_set(src, name, d) for name, d in doc["gains"].items()]
+    c = v["criteria"]
+    comfort = ComfortLimits(**{k: c[k] for k in (f.name for f in
+                                                  dataclasses.fields(ComfortLimits))})
+    dist = ScenarioDistribution(**v["scenarios"])
+    return GainsFile(src, sets, dist, Criteria(c["success_rate"], c["collisions"], comfort),
+                     v["runs"])
 
 
 def scenario_distribution(src: Path, d: dict) -> ScenarioDistribution:
     """A :class:`ScenarioDistribution` from the ``[scenarios]`` table (defaults for what
     is missing), every field checked."""
-    from wheelchair_twin.twin.scenario import DISPOSITIONS
-
-    for k in d:
-        if k not in SCENARIO_KEYS:
-            raise InputError(src, f"scenarios.{k}",
-                             f"unknown field; expected one of {', '.join(sorted(SCENARIO_KEYS))}")
-    out = ScenarioDistribution()
-    kw: dict = {}
-    if "door_width" in d:
-        kw["door_width"] = _range(src, "scenarios.door_width", d["door_width"], lo=0.3)
-        if kw["door_width"][1] > 4.0:
-            raise InputError(src, "scenarios.door_width", "doors wider than 4 m do not fit "
-                             "the generated rooms")
-    if "dispositions" in d:
-        v = d["dispositions"]
-        if (not isinstance(v, list) or not v or
-                any(not isinstance(x, str) or x not in DISPOSITIONS for x in v)):
-            raise InputError(src, "scenarios.dispositions",
-                             f"expected a non-empty list drawn from {list(DISPOSITIONS)}")
-        kw["dispositions"] = tuple(v)
-    if "start_distance" in d:
-        kw["start_distance"] = _range(src, "scenarios.start_distance", d["start_distance"],
-                                      lo=1.0)
-    if "heading_offset_deg" in d:
-        h = _num(src, "scenarios.heading_offset_deg", d["heading_offset_deg"])
-        if not 0 <= h <= 90:
-            raise InputError(src, "scenarios.heading_offset_deg", "must lie in [0, 90]")
-        kw["heading_offset_deg"] = h
-    if "person_probability" in d:
-        p = _num(src, "scenarios.person_probability", d["person_probability"])
-        if not 0 <= p <= 1:
-            raise InputError(src, "scenarios.person_probability", "must lie in [0, 1]")
-        kw["person_probability"] = p
-    if "occupant_mass" in d:
-        kw["occupant_mass"] = _range(src, "scenarios.occupant_mass", d["occupant_mass"],
-                                     positive=False)
-    if "range_sigma" in d:
-        r = _num(src, "scenarios.range_sigma", d["range_sigma"])
-        if r < 0:
-            raise InputError(src, "scenarios.range_sigma", "must not be negative")
-        kw["range_sigma"] = r
-    if "dropout" in d:
-        p = _num(src, "scenarios.dropout", d["dropout"])
-        if not 0 <= p < 1:
-            raise InputError(src, "scenarios.dropout", "must be a probability below 1")
-        kw["dropout"] = p
-    return dataclasses.replace(out, **kw)
+    return ScenarioDistribution(**SCENARIOS.check(d, src, "scenarios"))

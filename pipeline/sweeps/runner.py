@@ -109,7 +109,6 @@ def error_row(task: RunTask, message: str) -> dict:
 
 def run_one(task: RunTask) -> dict:
     """Run one task and return its row; never raises (an exception becomes ``error``)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     import numpy as np
     from wheelchair_twin.pipeline.evaluation.run import run_scenario
 
@@ -146,11 +145,15 @@ def run_chunk(tasks: Sequence[RunTask]) -> list[dict]:
     return [run_one(t) for t in tasks]
 
 
-def _worker_init() -> None:
-    """Pool worker start: Ctrl-C is the parent's business; warm the imports and load the
+def _worker_init(parent: int | None = None) -> None:
+    """Pool worker start: signals are the parent's business (it stops the pool, SIGKILL),
+    the worker dies with the parent (:func:`_watch_parent`); warm the imports and load the
     compiled kernels (``pipeline.warmup.warm_up``) before the first run."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
+    if parent is not None:
+        _watch_parent(parent)
     for name in PRELOAD:
         try:
             __import__(name)
@@ -159,6 +162,28 @@ def _worker_init() -> None:
     from wheelchair_twin.pipeline.warmup import warm_up
 
     warm_up()
+
+
+def _watch_parent(parent: int, period: float = 0.25) -> None:
+    """A daemon thread that ends this process as soon as ``parent`` is gone (killed with
+    SIGKILL, say, so that it could not stop its pool) or this process was re-parented."""
+    import threading
+
+    ppid = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(period)
+            try:
+                os.kill(parent, 0)
+            except ProcessLookupError:
+                os._exit(1)
+            except PermissionError:  # pragma: no cover - a reused pid of another user
+                os._exit(1)
+            if os.getppid() != ppid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
 
 
 def _warm(_: object = None) -> int:
@@ -187,20 +212,25 @@ def _context():
 
 def new_pool(workers: int) -> ProcessPoolExecutor:
     """A process pool of warm workers (see the module doc)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     return ProcessPoolExecutor(max_workers=workers, mp_context=_context(),
-                               initializer=_worker_init)
+                               initializer=_worker_init, initargs=(os.getpid(),))
 
 
 def _kill(ex: ProcessPoolExecutor) -> None:
-    """Stop a pool now, without waiting for the runs in flight."""
+    """Stop a pool now, without waiting for the runs in flight (SIGKILL: the workers
+    ignore the polite signals, which are the parent's to handle), and reap the workers."""
     procs = list((getattr(ex, "_processes", None) or {}).values())
     for p in procs:
         try:
-            p.terminate()
+            p.kill()
         except Exception:  # noqa: BLE001 - already gone
             pass
     ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.join(timeout=5)
+        except Exception:  # noqa: BLE001 - already reaped
+            pass
 
 
 class _Collector:

@@ -1,5 +1,9 @@
 """meshcat's ZMQ/websocket server in a subprocess of ours (:class:`MeshcatServer`).
 
+The subprocess dies with us: it watches our pid (and its own parent) and exits when we are
+gone — after SIGKILL too, when no ``close()`` can run — and ignores the terminal's Ctrl-C,
+which is ours to handle (``close()`` then stops it).
+
 Ours to start and stop: meshcat 0.3.2's ``Visualizer.close()`` calls a ``close`` that
 ``ViewerWindow`` does not have, so it raises ``AttributeError`` and leaves the server
 subprocess running until interpreter exit, its stdout/stderr pipes unread.
@@ -23,10 +27,24 @@ with warnings.catch_warnings():  # meshcat imports zmq.eventloop.ioloop (depreca
 from wheelchair_twin.twin.errors import InputError
 
 _SERVER = r"""
-import os, sys, warnings
+import os, signal, sys, threading, time, warnings
 warnings.simplefilter("ignore")
+host, port, parent = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+ppid = os.getppid()
+
+def watch():  # die with the parent, even one killed with SIGKILL
+    while True:
+        try:
+            os.kill(parent, 0)
+        except OSError:
+            os._exit(0)
+        if os.getppid() != ppid:
+            os._exit(0)
+        time.sleep(0.2)
+
+threading.Thread(target=watch, daemon=True).start()
+signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us (SIGTERM)
 from meshcat.servers import zmqserver as z
-host, port = sys.argv[1], int(sys.argv[2])
 
 class Bridge(z.ZMQWebSocketBridge):
     def make_app(self):
@@ -75,7 +93,7 @@ class MeshcatServer:
             raise InputError("<argument>", "--port", f"{port} is not a TCP port")
         env = dict(os.environ, PYTHONWARNINGS="ignore")
         self.proc = subprocess.Popen(
-            [sys.executable, "-u", "-c", _SERVER, host, str(port or 0)],
+            [sys.executable, "-u", "-c", _SERVER, host, str(port or 0), str(os.getpid())],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
             env=env, start_new_session=True)
         try:

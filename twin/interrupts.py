@@ -1,0 +1,94 @@
+"""SIGINT, SIGTERM and SIGHUP handled alike: an exception that unwinds, and a record of it.
+
+:func:`install` (the CLI calls it first thing) makes each of the three signals raise
+:class:`Interrupted`, a :class:`KeyboardInterrupt`, in the main thread — so every
+``except KeyboardInterrupt`` and every ``finally`` of the package (the atomic writer's temp
+files, the sweep's pool, the meshcat server) does for ``timeout`` or ``docker stop`` what it
+does for Ctrl-C — and remembers it: a library that swallows the exception (numba while it
+saves its cache, casadi in a solve) cannot make the command carry on as if nothing had
+happened, because :func:`pending` still says so and the atomic writer refuses to move a
+file into place after it (:func:`raise_if_pending`).
+
+Exit codes: 128 + the signal's number (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+#: the signals treated as "stop now, clean up"
+SIGNALS = tuple(s for s in (getattr(signal, n, None) for n in ("SIGINT", "SIGTERM", "SIGHUP"))
+                if s is not None)
+
+_state = {"signum": None, "raise": True, "installed": False}
+
+
+class Interrupted(KeyboardInterrupt):
+    """Raised in the main thread by SIGINT, SIGTERM or SIGHUP; ``signum`` says which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _handler(signum: int, frame) -> None:
+    _state["signum"] = signum
+    if _state["raise"]:
+        raise Interrupted(signum)
+
+
+def install() -> None:
+    """Make SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` (main thread only).
+
+    A signal that was ignored when the process started (``nohup``, a background job's
+    SIGINT) stays ignored.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for s in SIGNALS:
+        if signal.getsignal(s) is signal.SIG_IGN:
+            continue
+        signal.signal(s, _handler)
+    _state["installed"] = True
+
+
+def installed() -> bool:
+    """Whether :func:`install` has run in this process."""
+    return bool(_state["installed"])
+
+
+def pending() -> int | None:
+    """The signal received since the start (or the last :func:`acknowledge`), or None."""
+    return _state["signum"]
+
+
+def acknowledge() -> int | None:
+    """Forget the signal received (its work was stopped and reported); returns it."""
+    signum, _state["signum"] = _state["signum"], None
+    return signum
+
+
+def raise_if_pending() -> None:
+    """Raise :class:`Interrupted` if a signal came in that nobody has acknowledged."""
+    if _state["signum"] is not None:
+        raise Interrupted(_state["signum"])
+
+
+def exit_code(signum: int) -> int:
+    """The shell's convention: 128 + the signal's number."""
+    return 128 + int(signum)
+
+
+@contextmanager
+def deferred() -> Iterator[None]:
+    """Inside: a signal is recorded but raises nothing (for the last words of a command:
+    printing the message, removing temp files). The record stays for :func:`pending`."""
+    old = _state["raise"]
+    _state["raise"] = False
+    try:
+        yield
+    finally:
+        _state["raise"] = old
