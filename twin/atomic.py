@@ -43,6 +43,8 @@ STDOUT = "-"
 
 #: temporary files that exist right now (removed by :func:`remove_temps`)
 _LIVE: set[str] = set()
+#: FIFOs opened for writing ahead of the work (:func:`hold_fifo`): path → fd
+_HELD: dict[str, int] = {}
 
 
 @dataclass(frozen=True)
@@ -280,15 +282,30 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w", *, field: str = 
         raise
 
 
-@contextlib.contextmanager
-def _open_stream(path: Path, mode: str, field: str, **kwargs) -> Iterator[IO]:
-    """A character device or FIFO opened for writing as it is (no temp file, no rename)."""
+def _open_nonblocking(path: Path, field: str) -> int:
     try:
-        fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        return os.open(path, os.O_WRONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as exc:
         if exc.errno == errno.ENXIO:
             raise InputError(path, field, "cannot write: a FIFO with no reader") from None
         raise _write_error(path, field, exc) from None
+
+
+def hold_fifo(path: str | os.PathLike[str], field: str = "") -> None:
+    """Open the FIFO ``path`` for writing now — before the work — and keep it open for the
+    write at the end: a FIFO that nobody reads fails at once (opening and closing it to
+    test would send its reader an end of file)."""
+    key = os.path.realpath(path)
+    if key not in _HELD:
+        _HELD[key] = _open_nonblocking(Path(path), field)
+
+
+@contextlib.contextmanager
+def _open_stream(path: Path, mode: str, field: str, **kwargs) -> Iterator[IO]:
+    """A character device or FIFO opened for writing as it is (no temp file, no rename)."""
+    fd = _HELD.pop(os.path.realpath(path), None)
+    if fd is None:
+        fd = _open_nonblocking(path, field)
     try:
         os.set_blocking(fd, True)
         fh = os.fdopen(fd, mode, **kwargs)

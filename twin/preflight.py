@@ -20,9 +20,15 @@ JAMB_TOL = 0.15
 
 def check_scene(sc: Scenario) -> None:
     """Raise :class:`InputError` if the scene of ``sc`` cannot be run (module doc)."""
+    import mujoco
     from wheelchair_twin.twin.sim import Twin
 
     tw = Twin(sc, seed=0, laser=False)
+    # the start pose itself, before the reset lets the chair settle (physics would push a
+    # chair out of a wall, metres away, and the check would pass)
+    mujoco.mj_resetData(tw.model, tw.data)
+    tw._place_people(0.0)
+    mujoco.mj_forward(tw.model, tw.data)
     clearance = tw.clearance()
     if not clearance > 0.0:
         raise InputError(sc.source, "start", "the chair at its start pose overlaps a wall, "

@@ -24,7 +24,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from wheelchair_twin.twin.atomic import STDOUT, check_folder, classify
+from wheelchair_twin.twin.atomic import STDOUT, check_folder, classify, hold_fifo
 from wheelchair_twin.twin.errors import InputError, input_file
 from wheelchair_twin.twin.schema import Number
 
@@ -81,6 +81,8 @@ def output_file(flag: str, suffixes: Sequence[str] = (), *, stdout: bool = True
         if not text:
             raise _fail(flag, "", "an empty path")
         target = classify(text, flag)
+        if target.kind == "fifo":
+            hold_fifo(text, flag)  # no reader: refused now, not after the work
         if target.kind == "file" and suffixes and Path(text).suffix.lower() not in suffixes:
             raise _fail(flag, text, f"use a {' or '.join(suffixes)} file name (or '-' for stdout)"
                         if stdout else f"use a {' or '.join(suffixes)} file name")
