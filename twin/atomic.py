@@ -13,6 +13,9 @@
   blocking;
 * a directory, a block device, a socket, a path under a regular file: refused.
 
+Inside :func:`staged` (the CLI runs every command in one) the renames wait for the end of
+the block, so that a command leaves all its outputs or none.
+
 Every failure — ENOSPC, EROFS, EACCES, EISDIR, EDQUOT, … — raises
 :class:`twin.errors.InputError` naming the path (and the option, given ``field``) with the
 system's reason: one line for the CLI, exit code 2. The temporary file is removed on any
@@ -45,6 +48,48 @@ STDOUT = "-"
 _LIVE: set[str] = set()
 #: FIFOs opened for writing ahead of the work (:func:`hold_fifo`): path → fd
 _HELD: dict[str, int] = {}
+#: inside :func:`staged`: the finished temp files waiting for their rename, (tmp, target)
+_STAGE: dict[str, list[tuple[str, Path]] | None] = {"files": None, "off": None}
+
+
+@contextlib.contextmanager
+def staged() -> Iterator[None]:
+    """Inside, finished files wait: they are all renamed into place when the block ends
+    normally (with signals held back, so all or none), and all removed when it raises or
+    a signal came in — the CLI runs each command so, and a command interrupted or failing
+    while it writes its third output leaves none of them. Streams (stdout, devices, FIFOs)
+    cannot wait and are written as they come. Nested blocks join the outer one."""
+    if _STAGE["files"] is not None:
+        yield
+        return
+    _STAGE["files"] = []
+    try:
+        yield
+        with _signals_blocked():
+            interrupts.raise_if_pending()
+            for tmp, real in _STAGE["files"]:
+                try:
+                    os.replace(tmp, real)
+                except OSError as exc:
+                    raise _write_error(real, "", exc) from None
+                _LIVE.discard(tmp)
+    finally:
+        for tmp, _ in _STAGE["files"]:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            _LIVE.discard(tmp)
+        _STAGE["files"] = None
+
+
+@contextlib.contextmanager
+def unstaged() -> Iterator[None]:
+    """Inside, files are renamed into place as soon as they are complete, also within
+    :func:`staged` (for a scratch file that is read back at once)."""
+    old, _STAGE["off"] = _STAGE["off"], True
+    try:
+        yield
+    finally:
+        _STAGE["off"] = old
 
 
 @dataclass(frozen=True)
@@ -271,6 +316,9 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w", *, field: str = 
             fh.flush()
             os.fsync(fh.fileno())
         interrupts.raise_if_pending()  # a signal that a library swallowed: no output
+        if _STAGE["files"] is not None and not _STAGE["off"]:
+            _STAGE["files"].append((tmp, real))
+            return
         os.replace(tmp, real)
         _LIVE.discard(tmp)
     except BaseException as exc:

@@ -12,6 +12,9 @@ never a command that silently is not there. This module owns the error policy:
 * exit 130 / 143 / 129: interrupted by SIGINT (Ctrl-C) / SIGTERM / SIGHUP, at any moment:
   temporary files removed, no output left (``validate`` keeps what it promises).
 
+A command's files are written inside :func:`wheelchair_twin.twin.atomic.staged`: all of
+them are moved into place when it returns, none when it raises or is interrupted.
+
 Signal handlers are installed before anything heavy is imported
 (:mod:`wheelchair_twin.twin.interrupts`), so that Ctrl-C in ``import mujoco`` is handled
 like Ctrl-C anywhere else.
@@ -96,6 +99,7 @@ def _one_line(text: str) -> str:
 
 def _run(argv: Sequence[str] | None) -> int:
     from wheelchair_twin.pipeline.cli.options import check_one_stdout
+    from wheelchair_twin.twin.atomic import staged
     from wheelchair_twin.twin.errors import InputError
     from wheelchair_twin.twin.progress import set_quiet
 
@@ -107,7 +111,9 @@ def _run(argv: Sequence[str] | None) -> int:
             return int(exc.code or 0)
         set_quiet(getattr(args, "quiet", False))
         check_one_stdout(args)
-        return int(args.func(args) or 0)
+        with staged():  # every output of the command, or none
+            code = int(args.func(args) or 0)
+        return code
     except UsageError as exc:
         msg = exc.message
         if msg.startswith("argument "):  # "argument --seed: must be …"

@@ -144,11 +144,12 @@ def _log(args: argparse.Namespace) -> Iterator:
         import shutil
         import tempfile
 
+        from wheelchair_twin.twin.atomic import atomic_write, unstaged
+
         with tempfile.TemporaryDirectory(prefix="wheelchair-twin-") as tmp:
             path = Path(tmp) / "run.csv"
-            with LogWriter(path, extra_columns=TRUTH_COLUMNS) as log:
+            with unstaged(), LogWriter(path, extra_columns=TRUTH_COLUMNS) as log:
                 yield log
-            from wheelchair_twin.twin.atomic import atomic_write
 
             with open(path, "rb") as src, atomic_write("-", "wb", field="--log") as dst:
                 shutil.copyfileobj(src, dst)
