@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import argparse
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -120,6 +121,27 @@ def input_path(flag: str) -> Callable[[str], Path]:
 def number(flag: str, spec: Number) -> Callable[[str], float | int]:
     """The ``type=`` of a numeric option, checked against the field ``spec``."""
     return spec.arg(flag)
+
+
+@contextmanager
+def written_path(out: Output, suffix: str) -> Iterator[Path]:
+    """A path for a writer that needs one (:class:`twin.logs.LogWriter`, which picks its
+    format by the suffix): ``out`` itself, or — for ``-`` — a scratch file named
+    ``*suffix`` whose bytes go to stdout once the block ends normally (all or nothing)."""
+    if not out.to_stdout:
+        yield Path(out.text)
+        return
+    import shutil
+    import tempfile
+
+    from wheelchair_twin.twin.atomic import atomic_write, unstaged
+
+    with tempfile.TemporaryDirectory(prefix="wheelchair-twin-") as tmp:
+        path = Path(tmp) / f"out{suffix}"
+        with unstaged():
+            yield path
+        with open(path, "rb") as src, atomic_write(STDOUT, "wb", field=out.flag) as dst:
+            shutil.copyfileobj(src, dst)
 
 
 def outputs(args: argparse.Namespace) -> list[Output]:

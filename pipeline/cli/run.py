@@ -7,13 +7,13 @@ import json
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 
 from wheelchair_twin.pipeline.cli.options import (
     console,
     input_path,
     number,
     output_file,
+    written_path,
 )
 from wheelchair_twin.pipeline.cli.scenario_args import load_scenario
 from wheelchair_twin.twin.errors import InputError
@@ -134,25 +134,12 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _log(args: argparse.Namespace) -> Iterator:
     """The run's :class:`twin.logs.LogWriter` (None without ``--log``): finished when the
     run ends, discarded when it raises. ``--log -`` writes CSV to stdout once the run is
-    complete (through a temporary file, so that stdout gets all of it or nothing)."""
+    complete (:func:`pipeline.cli.options.written_path`)."""
     if args.log is None:
         yield None
         return
     from wheelchair_twin.twin.logs import TRUTH_COLUMNS, LogWriter
 
-    if args.log.to_stdout:
-        import shutil
-        import tempfile
-
-        from wheelchair_twin.twin.atomic import atomic_write, unstaged
-
-        with tempfile.TemporaryDirectory(prefix="wheelchair-twin-") as tmp:
-            path = Path(tmp) / "run.csv"
-            with unstaged(), LogWriter(path, extra_columns=TRUTH_COLUMNS) as log:
-                yield log
-
-            with open(path, "rb") as src, atomic_write("-", "wb", field="--log") as dst:
-                shutil.copyfileobj(src, dst)
-        return
-    with LogWriter(args.log.text, extra_columns=TRUTH_COLUMNS) as log:
+    with written_path(args.log, ".csv") as path, \
+            LogWriter(path, extra_columns=TRUTH_COLUMNS) as log:
         yield log
