@@ -48,37 +48,57 @@ STDOUT = "-"
 _LIVE: set[str] = set()
 #: FIFOs opened for writing ahead of the work (:func:`hold_fifo`): path → fd
 _HELD: dict[str, int] = {}
-#: inside :func:`staged`: the finished temp files waiting for their rename, (tmp, target)
-_STAGE: dict[str, list[tuple[str, Path]] | None] = {"files": None, "off": None}
+class Stage:
+    """Finished temp files waiting for their rename (:func:`staged`)."""
 
+    def __init__(self) -> None:
+        self.files: list[tuple[str, Path]] = []
 
-@contextlib.contextmanager
-def staged() -> Iterator[None]:
-    """Inside, finished files wait: they are all renamed into place when the block ends
-    normally (with signals held back, so all or none), and all removed when it raises or
-    a signal came in — the CLI runs each command so, and a command interrupted or failing
-    while it writes its third output leaves none of them. Streams (stdout, devices, FIFOs)
-    cannot wait and are written as they come. Nested blocks join the outer one."""
-    if _STAGE["files"] is not None:
-        yield
-        return
-    _STAGE["files"] = []
-    try:
-        yield
+    def commit(self) -> None:
+        """Rename every waiting file into place, signals held back meanwhile."""
         with _signals_blocked():
-            interrupts.raise_if_pending()
-            for tmp, real in _STAGE["files"]:
+            while self.files:
+                tmp, real = self.files[0]
                 try:
                     os.replace(tmp, real)
                 except OSError as exc:
                     raise _write_error(real, "", exc) from None
                 _LIVE.discard(tmp)
-    finally:
-        for tmp, _ in _STAGE["files"]:
+                self.files.pop(0)
+
+    def discard(self) -> None:
+        """Remove every waiting file."""
+        for tmp, _ in self.files:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
             _LIVE.discard(tmp)
-        _STAGE["files"] = None
+        self.files.clear()
+
+
+_STAGE: dict = {"stage": None, "off": False}
+
+
+@contextlib.contextmanager
+def staged(commit: bool = True) -> Iterator[Stage]:
+    """Inside, finished files wait: with ``commit``, they are all renamed into place when
+    the block ends normally and no signal came in (all or none); whatever is still waiting
+    on the way out — after an exception, a signal, or without ``commit`` unless the block
+    called :meth:`Stage.commit` — is removed. The CLI runs each command so, and a command
+    interrupted or failing while it writes its third output leaves none of them. Streams
+    (stdout, devices, FIFOs) cannot wait and are written as they come. A nested block
+    joins the outer one."""
+    if _STAGE["stage"] is not None:
+        yield _STAGE["stage"]
+        return
+    stage = _STAGE["stage"] = Stage()
+    try:
+        yield stage
+        if commit:
+            interrupts.raise_if_pending()
+            stage.commit()
+    finally:
+        _STAGE["stage"] = None
+        stage.discard()
 
 
 @contextlib.contextmanager
@@ -316,8 +336,8 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w", *, field: str = 
             fh.flush()
             os.fsync(fh.fileno())
         interrupts.raise_if_pending()  # a signal that a library swallowed: no output
-        if _STAGE["files"] is not None and not _STAGE["off"]:
-            _STAGE["files"].append((tmp, real))
+        if _STAGE["stage"] is not None and not _STAGE["off"]:
+            _STAGE["stage"].files.append((tmp, real))
             return
         os.replace(tmp, real)
         _LIVE.discard(tmp)

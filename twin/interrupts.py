@@ -23,7 +23,7 @@ from contextlib import contextmanager
 SIGNALS = tuple(s for s in (getattr(signal, n, None) for n in ("SIGINT", "SIGTERM", "SIGHUP"))
                 if s is not None)
 
-_state = {"signum": None, "raise": True, "installed": False}
+_state = {"signum": None, "raise": True, "installed": False, "sealed": False}
 
 
 class Interrupted(KeyboardInterrupt):
@@ -35,6 +35,8 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _handler(signum: int, frame) -> None:
+    if _state["sealed"]:
+        return
     _state["signum"] = signum
     if _state["raise"]:
         raise Interrupted(signum)
@@ -75,6 +77,34 @@ def raise_if_pending() -> None:
     """Raise :class:`Interrupted` if a signal came in that nobody has acknowledged."""
     if _state["signum"] is not None:
         raise Interrupted(_state["signum"])
+
+
+def seal() -> None:
+    """From now on signals are ignored: the command has decided its outcome (its outputs
+    are being moved into place), and a signal now must not change the exit code or leave
+    half of it done."""
+    _state["sealed"] = True
+
+
+def ignore_from_now_on() -> None:
+    """SIG_IGN for the three signals (the program's last step: the interpreter's own
+    shutdown would otherwise restore SIG_DFL and die of a late Ctrl-C)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for s in SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+
+
+def defer() -> None:
+    """From now on a signal is noted (:func:`pending`) but raises nothing, until
+    :func:`reset`."""
+    _state["raise"] = False
+
+
+def reset() -> None:
+    """Forget any signal, raise again on the next one, unseal (between two in-process runs
+    of the CLI)."""
+    _state.update(signum=None, sealed=False, **{"raise": True})
 
 
 def exit_code(signum: int) -> int:

@@ -111,8 +111,12 @@ def _run(argv: Sequence[str] | None) -> int:
             return int(exc.code or 0)
         set_quiet(getattr(args, "quiet", False))
         check_one_stdout(args)
-        with staged():  # every output of the command, or none
+        with staged(commit=False) as stage:  # every output of the command, or none
             code = int(args.func(args) or 0)
+            with interrupts.deferred():
+                if interrupts.pending() is None:
+                    interrupts.seal()  # decided: a signal from now on changes nothing
+                    stage.commit()
         return code
     except UsageError as exc:
         msg = exc.message
@@ -135,7 +139,8 @@ def _run(argv: Sequence[str] | None) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line ``argv``; the exit code (module doc)."""
+    """Run the command line ``argv`` (None: ``sys.argv``, the program itself — which then
+    ignores signals once its exit code is decided); the exit code (module doc)."""
     interrupts.install()
     code = 1
     try:
@@ -144,21 +149,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         signum = getattr(exc, "signum", None) or interrupts.pending() or 2
         code = interrupts.exit_code(signum)
     finally:
-        with interrupts.deferred():
-            from wheelchair_twin.twin.atomic import remove_temps
+        interrupts.defer()  # the last words: a signal now is noted, never raised
+        from wheelchair_twin.twin.atomic import remove_temps
 
-            remove_temps()
+        remove_temps()
     signum = interrupts.pending()
     if signum is not None and code < 128:  # interrupted, though the work carried on
         code = interrupts.exit_code(signum)
     if code >= 128:
-        with interrupts.deferred():
-            import signal
+        import signal
 
-            name = signal.Signals(code - 128).name if code - 128 in iter(signal.Signals) \
-                else "a signal"
-            print(f"interrupted ({name})", file=sys.stderr, flush=True)
-    interrupts.acknowledge()
+        try:
+            name = signal.Signals(code - 128).name
+        except ValueError:
+            name = "a signal"
+        print(f"interrupted ({name})", file=sys.stderr, flush=True)
+    if argv is None:  # the program itself: nothing may interrupt its shutdown now
+        interrupts.ignore_from_now_on()
+    interrupts.reset()
     return code
 
 

@@ -138,7 +138,12 @@ def _perceive_log(folder: Path) -> None:
 
 
 #: command, argv, how long it typically runs on the CI machine (s: the instants are drawn
-#: in [0.05, that]), what it may leave after a signal
+#: in [START, that]), what it may leave after a signal
+#: the first instant: before it the interpreter itself is starting, and our handlers are
+#: not installed yet (SIGTERM then kills silently, as for any program; SIGINT prints
+#: Python's own KeyboardInterrupt) — from the first line of ``pipeline.cli.main`` on, every
+#: instant is ours
+START = 0.4
 COMMANDS = [
     ("run", ["run", "door-left", "--json", "m.json", "--plot", "p.png", "--log", "l.csv"],
      12.0, None),
@@ -168,7 +173,7 @@ def test_signals_at_random_instants_of_every_command(tmp_path):
     _warm()
     rng = random.Random(20261214)
     sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
-    plan = [(cmd, rng.uniform(0.05, span), rng.choice(sigs))
+    plan = [(cmd, rng.uniform(START, span), rng.choice(sigs))
             for _ in range(8) for cmd in COMMANDS for span in [cmd[2]]]
     hits = 0
     for i, ((name, argv, _, promise), at, sig) in enumerate(plan):
