@@ -34,9 +34,10 @@ import sys
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from wheelchair_twin.pipeline.loop import LoopConfig
@@ -216,6 +217,22 @@ def new_pool(workers: int) -> ProcessPoolExecutor:
                                initializer=_worker_init, initargs=(os.getpid(),))
 
 
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT/SIGTERM/SIGHUP held back while the pool starts a worker (``submit`` forks
+    one through the fork server): a signal in the middle would leave a worker that the
+    pool does not know — it would neither be stopped nor find the pool's semaphores."""
+    sigs = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def _kill(ex: ProcessPoolExecutor) -> None:
     """Stop a pool now, without waiting for the runs in flight (SIGKILL: the workers
     ignore the polite signals, which are the parent's to handle), and reap the workers."""
@@ -258,7 +275,9 @@ def _run_isolated(task: RunTask) -> dict:
     worker dies again."""
     ex = new_pool(1)
     try:
-        return ex.submit(run_one, task).result()
+        with _signals_held():
+            future = ex.submit(run_one, task)
+        return future.result()
     except BrokenProcessPool:
         return error_row(task, "worker process died while running this seed "
                          "(re-run alone, it died again)")
@@ -277,7 +296,8 @@ def _local(tasks: list[RunTask], workers: int, chunk: int, col: _Collector,
         while pending or inflight:
             while pending and len(inflight) < window:
                 ch = pending.popleft()
-                inflight[ex.submit(run_chunk, ch)] = ch
+                with _signals_held():  # a submit may start a worker: never half of one
+                    inflight[ex.submit(run_chunk, ch)] = ch
             done, _ = wait(inflight, return_when=FIRST_COMPLETED)
             broken: list[list[RunTask]] = []
             for f in done:
