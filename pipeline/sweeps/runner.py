@@ -191,6 +191,12 @@ def _warm(_: object = None) -> int:
     return os.getpid()
 
 
+def _warm_busy(_: object = None) -> int:
+    """The worker's pid, after a moment's work (so that each worker gets one)."""
+    time.sleep(0.3)
+    return os.getpid()
+
+
 # --------------------------------------------------------------------------- backends
 
 def default_chunk(n: int, workers: int) -> int:
@@ -270,6 +276,23 @@ class _Collector:
         return [self.rows[i] for i in sorted(self.rows)]
 
 
+def _started_pool(workers: int) -> ProcessPoolExecutor:
+    """:func:`new_pool` with every worker started and initialised before it is used, and
+    SIGINT/SIGTERM/SIGHUP held back until then (a few seconds at most): a worker caught
+    half-started by a signal would outlive the pool's semaphores and print a traceback."""
+    ex = new_pool(workers)
+    try:
+        with _signals_held():
+            seen: set[int] = set()
+            end = time.monotonic() + 60.0
+            while len(seen) < workers and time.monotonic() < end:
+                seen |= set(ex.map(_warm_busy, range(workers)))
+    except BaseException:
+        _kill(ex)
+        raise
+    return ex
+
+
 def _run_isolated(task: RunTask) -> dict:
     """Run one task alone in a fresh one-worker pool: a row, or a crash row if the
     worker dies again."""
@@ -290,7 +313,7 @@ def _local(tasks: list[RunTask], workers: int, chunk: int, col: _Collector,
     pending = deque(_chunks(tasks, chunk))
     window = 2 * workers
     own = pool is None
-    ex = pool or new_pool(workers)
+    ex = pool or _started_pool(workers)
     inflight: dict[Future, list[RunTask]] = {}
     try:
         while pending or inflight:
@@ -321,7 +344,7 @@ def _local(tasks: list[RunTask], workers: int, chunk: int, col: _Collector,
                 for ch in suspects:
                     for t in ch:
                         col.add(t, _run_isolated(t))
-                ex = new_pool(workers)
+                ex = _started_pool(workers)
                 own = True
     except KeyboardInterrupt:
         res.interrupted = True
