@@ -30,7 +30,6 @@ import atexit
 import contextlib
 import errno
 import os
-import signal
 import stat
 import sys
 import tempfile
@@ -239,17 +238,9 @@ def check_folder(path: str | os.PathLike[str], field: str = "") -> Path:
     return p
 
 
-@contextlib.contextmanager
-def _signals_blocked() -> Iterator[None]:
-    """SIGINT/SIGTERM/SIGHUP held back (delivered at the end), where the OS allows."""
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, interrupts.SIGNALS)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+def _signals_blocked():
+    """SIGINT/SIGTERM/SIGHUP held back, delivered at the end (:func:`interrupts.held`)."""
+    return interrupts.held()
 
 
 def remove_temps() -> None:

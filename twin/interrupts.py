@@ -113,6 +113,31 @@ def exit_code(signum: int) -> int:
 
 
 @contextmanager
+def held() -> Iterator[None]:
+    """Inside, SIGINT/SIGTERM/SIGHUP only wait: each is recorded by a handler of its own and
+    delivered — to the handler that was there before — when the block ends. (A thread's
+    signal mask would not do: CPython runs Python handlers in the main thread whichever
+    thread the kernel picked, and a pool's threads block nothing.) Main thread only;
+    elsewhere a no-op."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    old = {s: signal.getsignal(s) for s in SIGNALS}
+    for s, h in old.items():
+        if h not in (signal.SIG_IGN, None):
+            signal.signal(s, lambda n, f: got.append(n))
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            if h not in (signal.SIG_IGN, None):
+                signal.signal(s, h)
+        if got:
+            signal.raise_signal(got[0])
+
+
+@contextmanager
 def deferred() -> Iterator[None]:
     """Inside: a signal is recorded but raises nothing (for the last words of a command:
     printing the message, removing temp files). The record stays for :func:`pending`."""

@@ -34,10 +34,9 @@ import sys
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from wheelchair_twin.pipeline.loop import LoopConfig
@@ -223,20 +222,13 @@ def new_pool(workers: int) -> ProcessPoolExecutor:
                                initializer=_worker_init, initargs=(os.getpid(),))
 
 
-@contextmanager
-def _signals_held() -> Iterator[None]:
-    """SIGINT/SIGTERM/SIGHUP held back while the pool starts a worker (``submit`` forks
-    one through the fork server): a signal in the middle would leave a worker that the
-    pool does not know — it would neither be stopped nor find the pool's semaphores."""
-    sigs = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+def _signals_held():
+    """SIGINT/SIGTERM/SIGHUP held back while the pool starts its workers
+    (:func:`twin.interrupts.held`): a signal in the middle would leave a worker that the
+    pool does not know, or one half-started that outlives the pool's semaphores."""
+    from wheelchair_twin.twin.interrupts import held
+
+    return held()
 
 
 def _kill(ex: ProcessPoolExecutor) -> None:
