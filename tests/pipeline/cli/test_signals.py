@@ -134,7 +134,7 @@ def test_pool_workers_die_with_a_killed_parent(tmp_path):
 # --------------------------------------------------------------------------- random instants
 
 def _perceive_log(folder: Path) -> None:
-    (folder / "scan.log").write_text(_carmen(180, 2.0) * 200)
+    (folder / "scan.log").write_text(_carmen(180, 2.0) * 1000)
 
 
 #: command, argv, how long it typically runs on the CI machine (s: the instants are drawn
@@ -146,16 +146,16 @@ def _perceive_log(folder: Path) -> None:
 START = 0.4
 COMMANDS = [
     ("run", ["run", "door-left", "--json", "m.json", "--plot", "p.png", "--log", "l.csv"],
-     12.0, None),
+     9.0, None),
     ("run-record", ["run", "door-right", "--localization", "odometry", "--record", "r.html",
-                    "--json", "-"], 10.0, None),
-    ("validate", ["validate", "g.toml", "--workers", "2", "--json", "v.json",
+                    "--json", "-"], 7.0, None),
+    ("validate", ["validate", "g.toml", "--runs", "40", "--workers", "2", "--json", "v.json",
                   "--report", "rep"], 14.0, "validate"),
-    ("view", ["view", "door-left", "--seconds", "4"], 5.0, None),
-    ("view-record", ["view", "door-middle", "--record", "s.html"], 3.0, None),
-    ("excite", ["excite", "--out", "e.mcap", "--duration", "30"], 6.0, None),
+    ("view", ["view", "door-left", "--seconds", "8"], 7.0, None),
+    ("view-record", ["view", "door-middle", "--record", "s.html"], 2.0, None),
+    ("excite", ["excite", "--out", "e.mcap", "--duration", "120"], 7.0, None),
     ("perceive", ["perceive", "scan.log", "--json", "p.json", "--plot", "pics"], 5.0, None),
-    ("scenarios", ["scenarios", "--json", "s.json"], 1.5, None),
+    ("scenarios", ["scenarios", "--json", "s.json"], 0.9, None),
 ]
 
 
@@ -174,7 +174,7 @@ def test_signals_at_random_instants_of_every_command(tmp_path):
     rng = random.Random(20261214)
     sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
     plan = [(cmd, rng.uniform(START, span), rng.choice(sigs))
-            for _ in range(8) for cmd in COMMANDS for span in [cmd[2]]]
+            for _ in range(10) for cmd in COMMANDS for span in [cmd[2]]]
     hits = 0
     for i, ((name, argv, _, promise), at, sig) in enumerate(plan):
         folder = tmp_path / f"{i:02d}-{name}"
