@@ -109,7 +109,6 @@ def error_row(task: RunTask, message: str) -> dict:
 
 def run_one(task: RunTask) -> dict:
     """Run one task and return its row; never raises (an exception becomes ``error``)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     import numpy as np
     from wheelchair_twin.pipeline.evaluation.run import run_scenario
 
@@ -146,11 +145,15 @@ def run_chunk(tasks: Sequence[RunTask]) -> list[dict]:
     return [run_one(t) for t in tasks]
 
 
-def _worker_init() -> None:
-    """Pool worker start: Ctrl-C is the parent's business; warm the imports and load the
+def _worker_init(parent: int | None = None) -> None:
+    """Pool worker start: signals are the parent's business (it stops the pool, SIGKILL),
+    the worker dies with the parent (:func:`_watch_parent`); warm the imports and load the
     compiled kernels (``pipeline.warmup.warm_up``) before the first run."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
+    if parent is not None:
+        _watch_parent(parent)
     for name in PRELOAD:
         try:
             __import__(name)
@@ -161,7 +164,35 @@ def _worker_init() -> None:
     warm_up()
 
 
+def _watch_parent(parent: int, period: float = 0.25) -> None:
+    """A daemon thread that ends this process as soon as ``parent`` is gone (killed with
+    SIGKILL, say, so that it could not stop its pool) or this process was re-parented."""
+    import threading
+
+    ppid = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(period)
+            try:
+                os.kill(parent, 0)
+            except ProcessLookupError:
+                os._exit(1)
+            except PermissionError:  # pragma: no cover - a reused pid of another user
+                os._exit(1)
+            if os.getppid() != ppid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
 def _warm(_: object = None) -> int:
+    return os.getpid()
+
+
+def _warm_busy(_: object = None) -> int:
+    """The worker's pid, after a moment's work (so that each worker gets one)."""
+    time.sleep(0.3)
     return os.getpid()
 
 
@@ -187,20 +218,34 @@ def _context():
 
 def new_pool(workers: int) -> ProcessPoolExecutor:
     """A process pool of warm workers (see the module doc)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     return ProcessPoolExecutor(max_workers=workers, mp_context=_context(),
-                               initializer=_worker_init)
+                               initializer=_worker_init, initargs=(os.getpid(),))
+
+
+def _signals_held():
+    """SIGINT/SIGTERM/SIGHUP held back while the pool starts its workers
+    (:func:`twin.interrupts.held`): a signal in the middle would leave a worker that the
+    pool does not know, or one half-started that outlives the pool's semaphores."""
+    from wheelchair_twin.twin.interrupts import held
+
+    return held()
 
 
 def _kill(ex: ProcessPoolExecutor) -> None:
-    """Stop a pool now, without waiting for the runs in flight."""
+    """Stop a pool now, without waiting for the runs in flight (SIGKILL: the workers
+    ignore the polite signals, which are the parent's to handle), and reap the workers."""
     procs = list((getattr(ex, "_processes", None) or {}).values())
     for p in procs:
         try:
-            p.terminate()
+            p.kill()
         except Exception:  # noqa: BLE001 - already gone
             pass
     ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.join(timeout=5)
+        except Exception:  # noqa: BLE001 - already reaped
+            pass
 
 
 class _Collector:
@@ -223,12 +268,31 @@ class _Collector:
         return [self.rows[i] for i in sorted(self.rows)]
 
 
+def _started_pool(workers: int) -> ProcessPoolExecutor:
+    """:func:`new_pool` with every worker started and initialised before it is used, and
+    SIGINT/SIGTERM/SIGHUP held back until then (a few seconds at most): a worker caught
+    half-started by a signal would outlive the pool's semaphores and print a traceback."""
+    ex = new_pool(workers)
+    try:
+        with _signals_held():
+            seen: set[int] = set()
+            end = time.monotonic() + 60.0
+            while len(seen) < workers and time.monotonic() < end:
+                seen |= set(ex.map(_warm_busy, range(workers)))
+    except BaseException:
+        _kill(ex)
+        raise
+    return ex
+
+
 def _run_isolated(task: RunTask) -> dict:
     """Run one task alone in a fresh one-worker pool: a row, or a crash row if the
     worker dies again."""
     ex = new_pool(1)
     try:
-        return ex.submit(run_one, task).result()
+        with _signals_held():
+            future = ex.submit(run_one, task)
+        return future.result()
     except BrokenProcessPool:
         return error_row(task, "worker process died while running this seed "
                          "(re-run alone, it died again)")
@@ -241,13 +305,14 @@ def _local(tasks: list[RunTask], workers: int, chunk: int, col: _Collector,
     pending = deque(_chunks(tasks, chunk))
     window = 2 * workers
     own = pool is None
-    ex = pool or new_pool(workers)
+    ex = pool or _started_pool(workers)
     inflight: dict[Future, list[RunTask]] = {}
     try:
         while pending or inflight:
             while pending and len(inflight) < window:
                 ch = pending.popleft()
-                inflight[ex.submit(run_chunk, ch)] = ch
+                with _signals_held():  # a submit may start a worker: never half of one
+                    inflight[ex.submit(run_chunk, ch)] = ch
             done, _ = wait(inflight, return_when=FIRST_COMPLETED)
             broken: list[list[RunTask]] = []
             for f in done:
@@ -271,7 +336,7 @@ def _local(tasks: list[RunTask], workers: int, chunk: int, col: _Collector,
                 for ch in suspects:
                     for t in ch:
                         col.add(t, _run_isolated(t))
-                ex = new_pool(workers)
+                ex = _started_pool(workers)
                 own = True
     except KeyboardInterrupt:
         res.interrupted = True
