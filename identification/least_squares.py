@@ -6,6 +6,9 @@ The model is linear in θ (paper §II-E 1; Martins et al. 2008; De La Cruz & Car
 
 i.e. ``[u_ref; ω_ref] = Φ(u, ω, u̇, ω̇) θ`` with Φ from :func:`twin.dynamics.regressor`.
 
+Commands: the command in force at t_k − d (the input delay d; commands in continuous
+time, :mod:`identification.grid`), sampled at the measurement times.
+
 Derivatives: a Savitzky–Golay filter (cubic, 9 samples = 0.8 s window at 10 Hz) smooths u
 and ω and gives u̇, ω̇ as the derivative of the same local polynomial. The *same* filter
 smooths the commands u_ref, ω_ref, so that both sides of the (linear part of the)
@@ -47,28 +50,37 @@ class LeastSquaresResult:
     n_rows: int
 
 
-def filtered(seg: Segment, window: int = SG_WINDOW, order: int = SG_ORDER) -> dict:
-    """Savitzky–Golay filtered signals and derivatives of one segment."""
+def filtered(seg: Segment, window: int = SG_WINDOW, order: int = SG_ORDER, *,
+             delay: float = 0.0) -> dict:
+    """Savitzky–Golay filtered signals and derivatives of one segment (the commands in
+    force ``delay`` seconds before each measurement)."""
+    from wheelchair_twin.identification.grid import command_at
+
     n = len(seg)
     win = min(window, n if n % 2 else n - 1)
     ordr = min(order, win - 1)
     dt = float(np.median(np.diff(seg.t)))
+    t_cmd, u_cmd, w_cmd = seg.commands()
+    ur, wr, ok = command_at(t_cmd, u_cmd, w_cmd, np.asarray(seg.t, float) - delay)
+    ur = np.where(ok, ur, seg.u_ref)
+    wr = np.where(ok, wr, seg.w_ref)
 
     def sg(x, deriv=0):
         return savgol_filter(np.asarray(x, float), win, ordr, deriv=deriv, delta=dt)
 
     return {"u": sg(seg.u), "w": sg(seg.w), "du": sg(seg.u, 1), "dw": sg(seg.w, 1),
-            "u_ref": sg(seg.u_ref), "w_ref": sg(seg.w_ref)}
+            "u_ref": sg(ur), "w_ref": sg(wr)}
 
 
 def estimate(segments: list[Segment], window: int = SG_WINDOW,
-             order: int = SG_ORDER) -> LeastSquaresResult:
-    """Least-squares θ from the stacked filtered regression of all segments."""
+             order: int = SG_ORDER, *, delay: float = 0.0) -> LeastSquaresResult:
+    """Least-squares θ from the stacked filtered regression of all segments (nan where
+    the regression cannot be solved)."""
     phis_u, phis_w, ys_u, ys_w = [], [], [], []
     for seg in segments:
         if len(seg) < order + 2:
             continue
-        f = filtered(seg, window, order)
+        f = filtered(seg, window, order, delay=delay)
         phi = regressor(f["u"], f["w"], f["du"], f["dw"])
         n = len(seg)
         phis_u.append(phi[:n])
@@ -82,7 +94,12 @@ def estimate(segments: list[Segment], window: int = SG_WINDOW,
     for cols, phis, ys in (([0, 2, 3], phis_u, ys_u), ([1, 4, 5], phis_w, ys_w)):
         A = np.vstack(phis)[:, cols]
         y = np.concatenate(ys)
-        sol, *_ = np.linalg.lstsq(A, y, rcond=None)
+        try:
+            sol, *_ = np.linalg.lstsq(A, y, rcond=None)
+        except np.linalg.LinAlgError:  # e.g. SVD did not converge on absurd values
+            theta[cols] = np.nan
+            ci[cols] = np.nan
+            continue
         r = y - A @ sol
         dof = max(1, y.size - len(cols))
         s2 = float(r @ r) / dof

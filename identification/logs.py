@@ -1,25 +1,38 @@
-"""Read identification logs (CSV, ROS 2 MCAP) into segments on one time base.
+"""Read identification logs (CSV, ROS 2 / ROS 1 bags) into segments with their commands.
 
-Formats (issue 3 item 1; written by :mod:`twin.logs`, or by a real chair):
+Formats (issue 3 item 1, issue 12 item 2; written by :mod:`twin.logs`, or by a real chair):
 
 * CSV with header ``t,u_ref,w_ref,u,w`` (s, m/s, rad/s), more columns allowed. A row is
   the command applied from ``t`` on and the velocities measured at ``t``.
-* MCAP (ROS 2 profile, CDR): commands on ``cmd_topic`` (``geometry_msgs/msg/Twist`` or
-  ``TwistStamped``: ``linear.x``, ``angular.z``), measured velocities on ``odom_topic``
-  (``nav_msgs/msg/Odometry``: ``twist.twist.linear.x``, ``twist.twist.angular.z``). Times
-  are the MCAP ``log_time`` of each message, the one clock that both a plain ``Twist``
-  (no header) and ``Odometry`` have.
+* ROS bags, read with the ``rosbags`` package (no ROS installation): a rosbag2 folder
+  (``metadata.yaml`` with one or more ``.mcap`` or ``.db3`` files, split bags included),
+  a single ``.mcap`` or ``.db3`` file, or a ROS 1 ``.bag``. Commands on ``cmd_topic``
+  (``geometry_msgs/Twist`` or ``TwistStamped``: ``linear.x``, ``angular.z``), measured
+  velocities on ``odom_topic`` (``nav_msgs/Odometry``: ``twist.twist.linear.x``,
+  ``twist.twist.angular.z``).
 
-Time base: the measurement times. The command at a measurement time is the zero-order
-hold of the last command received at or before it, as the chair applies commands;
-measurements before the first command are dropped. A command that arrives between two
-measurements therefore acts from the next measurement on (a delay of at most one sample).
+Times (``time_source``): ``"auto"`` takes ``header.stamp`` for stamped messages (when the
+odometry was measured, when the command was issued) and the recorder's ``log_time`` for a
+plain ``Twist``, which has no header; a topic whose header stamps are all zero (never
+set) falls back to ``log_time``. ``"header"`` insists on header stamps, ``"log"`` takes
+``log_time`` for both. Bag times are seconds from the earliest stamp read.
 
-Segments: a time step longer than ``gap_factor`` × the median step splits a file into
-segments; nothing is interpolated across a gap. Each file is one experiment.
+Commands stay in continuous time: each holds from its own stamp until the next one
+(``Segment.cmd``), at whatever rate and phase it was published; the shooting grid
+(:mod:`identification.grid`) integrates the model with them, and an input delay shifts
+them. ``u_ref``/``w_ref`` of a segment are the commands in force at the measurement times
+(for the least-squares start and for plots). Measurements before the first command are
+dropped.
 
-Every problem raises :class:`twin.errors.InputError` naming the file and the line, column
-or topic.
+Segments: a measurement interval longer than ``gap_factor`` × the median splits a file
+(in a bag also longer than ``BAG_MIN_GAP``: its commands are known in between, so dropped
+odometry messages do not split it); nothing is integrated across a gap. A command holds
+until the next one, as on a chair without a command timeout. Each file is one experiment.
+
+Every problem raises :class:`twin.errors.InputError` naming the file and the line,
+column, topic or message, including values outside what a wheelchair can report
+(``MAX_SPEED``, ``MAX_YAW_RATE``, ``MAX_TIME``) — a CSV of 1e300s is refused here, before
+any arithmetic overflows.
 """
 
 from __future__ import annotations
@@ -42,6 +55,18 @@ ODOM_TYPES = ("nav_msgs/msg/Odometry", "nav_msgs/Odometry")
 MIN_SAMPLES = 20
 #: Segments shorter than this are dropped (nothing to simulate over).
 MIN_SEGMENT = 3
+#: Largest |u|, |u_ref| (m/s) and |ω|, |ω_ref| (rad/s) a log may hold: far beyond any
+#: wheelchair (≈ 3 m/s, 3 rad/s), small enough that no product or square overflows.
+MAX_SPEED = 100.0
+MAX_YAW_RATE = 100.0
+#: Largest |t| (s): a century, so Unix times fit and nonsense like 1e300 does not.
+MAX_TIME = 3.2e9
+TIME_SOURCES = ("auto", "header", "log")
+#: In a bag the commands are known between odometry messages, so the model is integrated
+#: across dropped odometry: only a silence longer than this (s, and than ``gap_factor``
+#: × the median) splits a segment.
+BAG_MIN_GAP = 0.5
+BAG_SUFFIXES = (".mcap", ".db3", ".bag")
 
 
 @dataclass
@@ -50,10 +75,14 @@ class Segment:
 
     Attributes:
         t: (n,) measurement times (s), strictly increasing.
-        u_ref, w_ref: (n,) command applied on ``[t[k], t[k+1])`` (m/s, rad/s).
+        u_ref, w_ref: (n,) the command in force at ``t[k]`` (m/s, rad/s).
         u, w: (n,) measured velocities at ``t[k]`` (m/s, rad/s).
         source: the file it came from.
         index: its number within the file.
+        cmd: the command signal ``(times, u_ref, ω_ref)``, piecewise constant from each
+            stamp to the next (commands at their own rates and phases); ``None``: the
+            commands switch at the measurement times (``u_ref[k]`` on [t[k], t[k+1]),
+            as in a CSV log).
     """
 
     t: np.ndarray
@@ -63,35 +92,61 @@ class Segment:
     w: np.ndarray
     source: str = ""
     index: int = 0
+    cmd: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def __len__(self) -> int:
         return int(self.t.size)
 
+    def commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The command signal ``(times, u_ref, ω_ref)`` that drives this segment."""
+        if self.cmd is None:
+            return (np.asarray(self.t, float), np.asarray(self.u_ref, float),
+                    np.asarray(self.w_ref, float))
+        return self.cmd
+
     def slice(self, sl: slice, index: int | None = None) -> Segment:
-        """The samples ``sl`` of this segment."""
+        """The samples ``sl`` of this segment (with the same command signal, or, for a
+        segment without one, the commands of those samples)."""
         return Segment(self.t[sl], self.u_ref[sl], self.w_ref[sl], self.u[sl], self.w[sl],
-                       self.source, self.index if index is None else index)
+                       self.source, self.index if index is None else index, self.cmd)
 
 
 @dataclass
 class Experiment:
-    """One log file: its segments in time order."""
+    """One log file: its segments in time order and what it says about itself.
+
+    Attributes:
+        source: the file (or bag folder).
+        segments: the segments, in time order.
+        window: the encoder window the log records (s), if it records one.
+        delay: the input delay the log records (s), if it records one.
+        encoder_step: the step (s) at which a simulated chair's wheels move, if the log
+            records one (the twin's do; :func:`identification.model.predict`).
+        time_source: the times used, per topic (bags), e.g. ``{"/odom": "header"}``.
+        origin: the time (s, in the bag's clock) that bag times count from.
+    """
 
     source: str
     segments: list[Segment] = field(default_factory=list)
+    window: float | None = None
+    delay: float | None = None
+    encoder_step: float | None = None
+    time_source: dict[str, str] = field(default_factory=dict)
+    origin: float = 0.0
 
     @property
     def n_samples(self) -> int:
         return sum(len(s) for s in self.segments)
 
 
-def split_gaps(t: np.ndarray, gap_factor: float = 3.0) -> list[slice]:
-    """Slices of ``t`` between gaps (a step > ``gap_factor`` × median step)."""
+def split_gaps(t: np.ndarray, gap_factor: float = 3.0, min_gap: float = 0.0) -> list[slice]:
+    """Slices of ``t`` between gaps (a step > ``gap_factor`` × median step and
+    > ``min_gap``)."""
     t = np.asarray(t, float)
     if t.size < 2:
         return [slice(0, t.size)]
     dt = np.diff(t)
-    limit = gap_factor * float(np.median(dt))
+    limit = max(gap_factor * float(np.median(dt)), min_gap)
     cuts = np.flatnonzero(dt > limit) + 1
     edges = [0, *cuts.tolist(), t.size]
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
@@ -120,13 +175,19 @@ def zoh_align(t_cmd: np.ndarray, u_cmd: np.ndarray, w_cmd: np.ndarray,
 
 def make_segments(source: str, t: np.ndarray, u_ref: np.ndarray, w_ref: np.ndarray,
                   u: np.ndarray, w: np.ndarray, *, gap_factor: float = 3.0,
-                  min_samples: int = MIN_SAMPLES, field_name: str = "t") -> Experiment:
-    """Split aligned arrays at gaps into an :class:`Experiment`; check there is enough."""
+                  min_samples: int = MIN_SAMPLES, field_name: str = "t",
+                  cmd: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                  min_gap: float = 0.0) -> Experiment:
+    """Split aligned arrays at gaps into an :class:`Experiment`; check there is enough.
+
+    ``cmd``: the log's command signal (bags); ``None``: each segment's own rows (CSV), so
+    that no command is held across a gap.
+    """
     exp = Experiment(source)
-    for sl in split_gaps(t, gap_factor):
+    for sl in split_gaps(t, gap_factor, min_gap):
         if sl.stop - sl.start >= MIN_SEGMENT:
             exp.segments.append(Segment(t[sl], u_ref[sl], w_ref[sl], u[sl], w[sl], source,
-                                        len(exp.segments)))
+                                        len(exp.segments), cmd))
     if exp.n_samples < min_samples:
         raise InputError(source, field_name,
                          f"only {exp.n_samples} usable samples; at least {min_samples} are "
@@ -135,24 +196,40 @@ def make_segments(source: str, t: np.ndarray, u_ref: np.ndarray, w_ref: np.ndarr
 
 
 def _check_times(source: str, t: np.ndarray, where: list[str]) -> None:
-    """Strictly increasing time; ``where[k]`` names sample ``k`` (a line or a topic)."""
+    """Strictly increasing time; ``where[k]`` names sample ``k`` (a line or a message)."""
     dt = np.diff(t)
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         k = int(bad[0]) + 1
         if dt[bad[0]] == 0:
             raise InputError(source, where[k],
-                             f"duplicated time stamp t={t[k]!r} (also at {where[k - 1]})")
+                             f"duplicated time stamp t={float(t[k]):.9g} s (also at "
+                             f"{where[k - 1]})")
         raise InputError(source, where[k],
-                         f"time not increasing: t={t[k]!r} after t={t[k - 1]!r}")
+                         f"time not increasing: t={float(t[k]):.9g} s after "
+                         f"t={float(t[k - 1]):.9g} s")
+
+
+_LIMITS = {"t": MAX_TIME, "u_ref": MAX_SPEED, "u": MAX_SPEED, "w_ref": MAX_YAW_RATE,
+           "w": MAX_YAW_RATE}
+_UNITS = {"t": "s", "u_ref": "m/s", "u": "m/s", "w_ref": "rad/s", "w": "rad/s"}
+
+
+def _check_range(source: str, where: str, name: str, v: float) -> None:
+    if abs(v) > _LIMITS[name]:
+        raise InputError(source, where, f"{name} = {v:.6g} {_UNITS[name]} is outside "
+                         f"±{_LIMITS[name]:g} {_UNITS[name]}, more than any wheelchair")
 
 
 def read_csv(path: str | os.PathLike[str], *, gap_factor: float = 3.0,
              min_samples: int = MIN_SAMPLES) -> Experiment:
     """Read a CSV log (header ``t,u_ref,w_ref,u,w``, extra columns allowed)."""
     source = str(path)
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(source, "", "is a folder; expected a CSV file")
     try:
-        text = Path(path).read_text(encoding="utf-8-sig")
+        text = p.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputError(source, "", "no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -180,115 +257,214 @@ def read_csv(path: str | os.PathLike[str], *, gap_factor: float = 3.0,
                              f"{len(row)} fields, the header has {len(header)}")
         for j, c in enumerate(cols):
             cell = row[c].strip()
+            name = REQUIRED_COLUMNS[j]
             try:
                 v = float(cell)
             except ValueError:
                 raise InputError(source, f"line {n}",
-                                 f"column {REQUIRED_COLUMNS[j]}: {cell!r} is not a number"
-                                 ) from None
+                                 f"column {name}: {cell!r} is not a number") from None
             if not math.isfinite(v):
                 raise InputError(source, f"line {n}",
-                                 f"column {REQUIRED_COLUMNS[j]}: {cell!r} is not finite")
+                                 f"column {name}: {cell!r} is not finite")
+            _check_range(source, f"line {n}", name, v)
             values[i, j] = v
     t, u_ref, w_ref, u, w = values.T
     _check_times(source, t, lines)
-    return make_segments(source, t, u_ref, w_ref, u, w, gap_factor=gap_factor,
-                         min_samples=min_samples)
+    exp = make_segments(source, t, u_ref, w_ref, u, w, gap_factor=gap_factor,
+                        min_samples=min_samples)
+    exp.window = _csv_value(header, data, "encoder_window")
+    exp.delay = _csv_value(header, data, "input_delay")
+    exp.encoder_step = _csv_value(header, data, "encoder_step")
+    return exp
+
+
+def _csv_value(header: list[str], data: list, column: str) -> float | None:
+    """The first value of an optional metadata column (``None`` if absent or empty)."""
+    if column not in header:
+        return None
+    j = header.index(column)
+    for _, row in data:
+        cell = row[j].strip() if j < len(row) else ""
+        if cell:
+            try:
+                v = float(cell)
+            except ValueError:
+                return None
+            return v if math.isfinite(v) else None
+    return None
 
 
 def _topic_summary(types: dict[str, str]) -> str:
     return ", ".join(f"{k} ({v})" for k, v in sorted(types.items())) or "no topics"
 
 
-def read_mcap(path: str | os.PathLike[str], *, cmd_topic: str = "/cmd_vel",
-              odom_topic: str = "/odom", gap_factor: float = 3.0,
-              min_samples: int = MIN_SAMPLES) -> Experiment:
-    """Read a ROS 2 MCAP bag: commands (Twist/TwistStamped) and Odometry twist."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
+def _bag_paths(path: Path) -> list[Path]:
+    """What ``rosbags`` opens: a rosbag2 folder or file, or one ROS 1 bag."""
+    if path.is_dir():
+        if not (path / "metadata.yaml").exists():
+            raise InputError(path, "", "a folder without metadata.yaml; expected a rosbag2 "
+                             "recording (metadata.yaml with .mcap or .db3 files)")
+        return [path]
+    return [path]
+
+
+def _stamp(msg) -> float | None:
+    """header.stamp in seconds, or None without a header."""
+    header = getattr(msg, "header", None)
+    if header is None:
+        return None
+    st = header.stamp
+    return int(st.sec) * 1_000_000_000 + int(st.nanosec)
+
+
+def read_bag(path: str | os.PathLike[str], *, cmd_topic: str = "/cmd_vel",
+             odom_topic: str = "/odom", time_source: str = "auto",
+             gap_factor: float = 3.0, min_samples: int = MIN_SAMPLES) -> Experiment:
+    """Read a ROS bag (rosbag2 folder, ``.mcap``, ``.db3``, ROS 1 ``.bag``) with rosbags:
+    commands (Twist/TwistStamped) and the Odometry twist, times as ``time_source`` says."""
+    from rosbags.highlevel import AnyReader
 
     source = str(path)
+    p = Path(path)
+    if time_source not in TIME_SOURCES:
+        raise InputError("<argument>", "--time-source",
+                         f"{time_source!r}; expected one of {', '.join(TIME_SOURCES)}")
+    if not p.exists():
+        raise InputError(source, "", "no such file")
+    if p.is_file() and p.stat().st_size == 0:
+        raise InputError(source, "", "empty file; expected a ROS bag")
     types: dict[str, str] = {}
-    cmd: list[tuple[int, float, float]] = []
-    odom: list[tuple[int, float, float]] = []
-    factory = DecoderFactory()
+    got: dict[str, list[tuple[int, int | None, float, float]]] = {cmd_topic: [],
+                                                                   odom_topic: []}
+    kinds: dict[str, str] = {}
     try:
-        fh = open(path, "rb")  # noqa: SIM115 - closed below
-    except FileNotFoundError:
-        raise InputError(source, "", "no such file") from None
-    except OSError as exc:
-        raise InputError(source, "", f"cannot read: {exc}") from None
-    with fh:
-        if os.fstat(fh.fileno()).st_size == 0:
-            raise InputError(source, "", "empty file; expected an MCAP bag")
-        try:
-            reader = make_reader(fh)
-            decoders = {}
-            for schema, channel, message in reader.iter_messages(log_time_order=True):
-                name = schema.name if schema is not None else "(no schema)"
-                types[channel.topic] = name
-                if channel.topic not in (cmd_topic, odom_topic):
-                    continue
-                wanted = CMD_TYPES if channel.topic == cmd_topic else ODOM_TYPES
-                if name not in wanted:
-                    raise InputError(source, f"topic {channel.topic}",
-                                     f"has type {name}, expected {' or '.join(wanted[::2])}")
-                dec = decoders.get(channel.id)
-                if dec is None:
-                    dec = factory.decoder_for(channel.message_encoding, schema)
-                    if dec is None:
-                        raise InputError(source, f"topic {channel.topic}",
-                                         f"cannot decode encoding {channel.message_encoding!r}"
-                                         " (expected cdr with a ros2msg schema)")
-                    decoders[channel.id] = dec
-                msg = dec(message.data)
-                if channel.topic == cmd_topic:
-                    tw = msg.twist if "TwistStamped" in name else msg
-                    cmd.append((message.log_time, tw.linear.x, tw.angular.z))
-                if channel.topic == odom_topic:
+        with AnyReader(_bag_paths(p)) as reader:
+            for conn in reader.connections:
+                types[conn.topic] = conn.msgtype
+            for topic in (odom_topic, cmd_topic):
+                if topic not in types:
+                    raise InputError(source, f"topic {topic}",
+                                     f"no messages; the bag has: {_topic_summary(types)}")
+                wanted = CMD_TYPES if topic == cmd_topic else ODOM_TYPES
+                if types[topic] not in wanted:
+                    raise InputError(source, f"topic {topic}",
+                                     f"has type {types[topic]}, expected "
+                                     f"{' or '.join(wanted[::2])}")
+                kinds[topic] = types[topic]
+            conns = [c for c in reader.connections if c.topic in (cmd_topic, odom_topic)]
+            for conn, log_time, raw in reader.messages(connections=conns):
+                msg = reader.deserialize(raw, conn.msgtype)
+                if conn.topic == odom_topic:
                     tw = msg.twist.twist
-                    odom.append((message.log_time, tw.linear.x, tw.angular.z))
-        except InputError:
-            raise
-        except Exception as exc:  # the mcap readers raise many kinds on a damaged file
-            raise InputError(source, "", f"truncated or corrupt MCAP bag "
-                             f"({type(exc).__name__}: {exc})") from None
-    for topic, got in ((cmd_topic, cmd), (odom_topic, odom)):
-        if not got:
+                elif "TwistStamped" in conn.msgtype:
+                    tw = msg.twist
+                else:
+                    tw = msg
+                got[conn.topic].append((int(log_time), _stamp(msg), float(tw.linear.x),
+                                        float(tw.angular.z)))
+    except InputError:
+        raise
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # rosbags and its storages raise many kinds on a damaged bag
+        kind = {".mcap": "MCAP", ".db3": "SQLite", ".bag": "ROS 1"}.get(p.suffix.lower(),
+                                                                      "rosbag2")
+        raise InputError(source, "", f"truncated or corrupt {kind} bag "
+                         f"({type(exc).__name__}: {exc}); a recording cut short by a crash "
+                         "may be repaired with `ros2 bag reindex` or `mcap recover`"
+                         ) from None
+    for topic in (cmd_topic, odom_topic):
+        if not got[topic]:
             raise InputError(source, f"topic {topic}",
                              f"no messages; the bag has: {_topic_summary(types)}")
-    tc = np.array([c[0] for c in cmd], np.int64)
-    to = np.array([o[0] for o in odom], np.int64)
-    c_vals = np.array([c[1:] for c in cmd], float)
-    o_vals = np.array([o[1:] for o in odom], float)
-    for topic, vals, ts in ((cmd_topic, c_vals, tc), (odom_topic, o_vals, to)):
-        bad = np.flatnonzero(~np.isfinite(vals).all(axis=1))
+    times: dict[str, np.ndarray] = {}
+    used: dict[str, str] = {}
+    vals: dict[str, np.ndarray] = {}
+    for topic in (cmd_topic, odom_topic):
+        rows = got[topic]
+        log_ns = np.array([r[0] for r in rows], np.int64)
+        stamps = [r[1] for r in rows]
+        has_header = stamps[0] is not None
+        if time_source == "header" and not has_header:
+            raise InputError(source, f"topic {topic}",
+                             f"{kinds[topic]} has no header stamp; use --time-source auto "
+                             "or log")
+        if has_header and time_source != "log" and any(st != 0 for st in stamps):
+            times[topic] = np.array(stamps, np.int64)
+            used[topic] = "header.stamp"
+        else:
+            times[topic] = log_ns
+            used[topic] = "log_time"
+        vals[topic] = np.array([r[2:] for r in rows], float)
+        bad = np.flatnonzero(~np.isfinite(vals[topic]).all(axis=1))
         if bad.size:
             k = int(bad[0])
             raise InputError(source, f"topic {topic}",
-                             f"message {k} (log_time {ts[k] / 1e9:.9g} s) has a value that "
-                             "is not finite")
-    _check_times(source, to.astype(float), [f"topic {odom_topic}"] * to.size)
-    t_cmd = tc / 1e9
-    t = to / 1e9
-    u_ref, w_ref, ok = zoh_align(t_cmd, c_vals[:, 0], c_vals[:, 1], t)
-    return make_segments(source, t[ok], u_ref[ok], w_ref[ok], o_vals[ok, 0], o_vals[ok, 1],
-                         gap_factor=gap_factor, min_samples=min_samples,
-                         field_name=f"topic {odom_topic}")
+                             f"message {k} (t = {times[topic][k] / 1e9:.9g} s) has a value "
+                             "that is not finite")
+        for k in range(len(rows)):
+            for name, v in zip(("u", "w"), vals[topic][k], strict=True):
+                if abs(v) > _LIMITS[name]:
+                    _check_range(source, f"topic {topic} message {k}",
+                                 name + ("_ref" if topic == cmd_topic else ""), float(v))
+    origin = int(min(times[cmd_topic].min(), times[odom_topic].min()))
+    tc = (times[cmd_topic] - origin) / 1e9
+    to = (times[odom_topic] - origin) / 1e9
+    if tc.min() > to.max() or to.min() > tc.max():
+        raise InputError(source, f"topic {cmd_topic}",
+                         f"its times ({used[cmd_topic]}, {tc.min():.3f}…{tc.max():.3f} s) do "
+                         f"not overlap those of {odom_topic} ({used[odom_topic]}, "
+                         f"{to.min():.3f}…{to.max():.3f} s): two clocks? try --time-source "
+                         "log")
+    order = np.argsort(to, kind="stable")
+    to = to[order]
+    o_vals = vals[odom_topic][order]
+    _check_times(source, to, [f"topic {odom_topic} message {int(k)}" for k in order])
+    corder = np.argsort(tc, kind="stable")
+    tc = tc[corder]
+    c_vals = vals[cmd_topic][corder]
+    u_ref, w_ref, ok = zoh_align(tc, c_vals[:, 0], c_vals[:, 1], to)
+    exp = make_segments(source, to[ok], u_ref[ok], w_ref[ok], o_vals[ok, 0], o_vals[ok, 1],
+                        gap_factor=gap_factor, min_samples=min_samples,
+                        field_name=f"topic {odom_topic}",
+                        cmd=(tc, c_vals[:, 0].copy(), c_vals[:, 1].copy()),
+                        min_gap=BAG_MIN_GAP)
+    exp.time_source = used
+    exp.origin = origin / 1e9
+    exp.window, exp.delay, exp.encoder_step = _bag_metadata(p)
+    return exp
+
+
+def read_mcap(path: str | os.PathLike[str], *, cmd_topic: str = "/cmd_vel",
+              odom_topic: str = "/odom", gap_factor: float = 3.0,
+              min_samples: int = MIN_SAMPLES, time_source: str = "auto") -> Experiment:
+    """Read a ROS 2 MCAP bag (:func:`read_bag`)."""
+    return read_bag(path, cmd_topic=cmd_topic, odom_topic=odom_topic,
+                    time_source=time_source, gap_factor=gap_factor, min_samples=min_samples)
+
+
+def is_bag(path: str | os.PathLike[str]) -> bool:
+    """A bag by its suffix or a rosbag2 folder."""
+    p = Path(path)
+    return p.suffix.lower() in BAG_SUFFIXES or p.is_dir()
 
 
 def read_log(path: str | os.PathLike[str], *, cmd_topic: str = "/cmd_vel",
              odom_topic: str = "/odom", gap_factor: float = 3.0,
-             min_samples: int = MIN_SAMPLES) -> Experiment:
-    """Read one log, CSV or MCAP by suffix."""
-    suffix = Path(path).suffix.lower()
+             min_samples: int = MIN_SAMPLES, time_source: str = "auto") -> Experiment:
+    """Read one log: CSV, a rosbag2 folder, or a bag file by suffix."""
+    p = Path(path)
+    suffix = p.suffix.lower()
     if suffix == ".csv":
         return read_csv(path, gap_factor=gap_factor, min_samples=min_samples)
-    if suffix == ".mcap":
-        return read_mcap(path, cmd_topic=cmd_topic, odom_topic=odom_topic,
-                         gap_factor=gap_factor, min_samples=min_samples)
+    if is_bag(p):
+        return read_bag(path, cmd_topic=cmd_topic, odom_topic=odom_topic,
+                        time_source=time_source, gap_factor=gap_factor,
+                        min_samples=min_samples)
+    if not p.exists():
+        raise InputError(path, "", "no such file")
     raise InputError(path, "suffix", f"unknown log format {suffix or '(none)'!r}; "
-                     "expected .csv or .mcap")
+                     "expected .csv, .mcap, .db3, .bag or a rosbag2 folder")
 
 
 def read_logs(paths, **kwargs) -> list[Experiment]:
@@ -325,6 +501,43 @@ def split_holdout(experiments: list[Experiment], fraction: float
     return fit, held
 
 
+def _bag_metadata(path: Path) -> tuple[float | None, float | None, float | None]:
+    """(encoder window, input delay, encoder step) from the MCAP metadata record
+    ``wheelchair_twin`` of a ``.mcap`` file or of the ``.mcap`` files of a rosbag2 folder
+    (``None`` where the bag says nothing: a real chair's rarely does)."""
+    from wheelchair_twin.twin.logs import ENCODER_STEP_KEY, ENCODER_WINDOW_COLUMN, INPUT_DELAY_KEY, METADATA_NAME
+
+    files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
+    found: dict[str, float | None] = {ENCODER_WINDOW_COLUMN: None, INPUT_DELAY_KEY: None,
+                                      ENCODER_STEP_KEY: None}
+    for f in files:
+        if f.suffix.lower() != ".mcap":
+            continue
+        try:
+            from mcap.reader import make_reader
+
+            with f.open("rb") as fh:
+                for record in make_reader(fh).iter_metadata():
+                    if record.name != METADATA_NAME:
+                        continue
+                    for key in found:
+                        if found[key] is None and key in record.metadata:
+                            found[key] = _finite(record.metadata[key])
+        except KeyboardInterrupt:
+            raise
+        except Exception:  # a bag without a summary or metadata: it says nothing
+            continue
+    return (found[ENCODER_WINDOW_COLUMN], found[INPUT_DELAY_KEY], found[ENCODER_STEP_KEY])
+
+
+def _finite(text: str) -> float | None:
+    try:
+        v = float(text)
+    except ValueError:
+        return None
+    return v if math.isfinite(v) else None
+
+
 def recorded_encoder_window(path: str | os.PathLike[str]) -> float | None:
     """The encoder averaging window a log says it was recorded with, if it says.
 
@@ -332,27 +545,16 @@ def recorded_encoder_window(path: str | os.PathLike[str]) -> float | None:
     record ``wheelchair_twin`` with key ``encoder_window``. Logs from the twin carry it;
     a real chair's usually do not (``None``).
     """
-    from wheelchair_twin.twin.logs import ENCODER_WINDOW_COLUMN, METADATA_NAME
-
     p = Path(path)
     try:
         if p.suffix.lower() == ".csv":
             with p.open(encoding="utf-8-sig", newline="") as fh:
                 reader = csv.reader(fh)
                 header = [h.strip() for h in next(reader, [])]
-                if ENCODER_WINDOW_COLUMN not in header:
-                    return None
-                row = next(reader, None)
-                return float(row[header.index(ENCODER_WINDOW_COLUMN)]) if row else None
-        if p.suffix.lower() == ".mcap":
-            from mcap.reader import make_reader
-
-            with p.open("rb") as fh:
-                for record in make_reader(fh).iter_metadata():
-                    if record.name == METADATA_NAME and ENCODER_WINDOW_COLUMN in record.metadata:
-                        return float(record.metadata[ENCODER_WINDOW_COLUMN])
-    except (OSError, ValueError, IndexError, StopIteration):
-        return None
-    except Exception:  # a broken bag: read_mcap reports it properly
+                rows = [(0, r) for r in [next(reader, None)] if r]
+            return _csv_value(header, rows, "encoder_window")
+        if is_bag(p):
+            return _bag_metadata(p)[0]
+    except (OSError, UnicodeDecodeError):
         return None
     return None

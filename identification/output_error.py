@@ -1,263 +1,453 @@
-"""Output-error estimator in casadi: multiple shooting, IPOPT, Gauss–Newton intervals.
+"""Output-error estimator: θ (and the input delay) by Gauss–Newton on the simulated log.
 
-Problem (issue 3 item 3b). For every segment s with samples k = 0…n_s−1, decision
-variables are θ and the shooting-node states x_{s,k} = (u, ω)(t_k):
+Problem (issue 3 item 3b, issue 12 item 1). For the segments s with their command
+signals on the shooting grid (:mod:`identification.grid`: commands in continuous time,
+switching at their own stamps shifted by the delay d), the parameters are
+p = (θ1…θ6, d, x_{1,0}, …, x_{S,0}) — the delay only when it is estimated, x_{s,0} the
+state at each segment's first node — and the estimate minimises
 
-    min  ½ Σ_s Σ_k Σ_c ( y_{s,k,c} − ŷ_{s,k,c} )² / w_c²
-    s.t. x_{s,k+1} = F(x_{s,k}, ref_{s,k}, θ, t_{k+1} − t_k)      (continuity)
-         θ1, θ2, θ4, θ6 ≥ ε > 0                                   (physical bounds)
+    ½ Σ_k Σ_c ( y_{k,c} − ŷ_{k,c}(p) )² / w_c²
+    s.t. θ1, θ2, θ4, θ6 ≥ ε > 0,   d_min ≤ d ≤ d_max,
 
-where F integrates the θ model over one sample with the command held (RK4 substeps,
-:mod:`identification.model`), ŷ is the predicted measurement (the node state, or its mean
-over the encoder window) and w_c is a per-channel noise scale (u, ω), estimated from the
-residuals of the initial guess. The initial guess is the least-squares baseline (clipped
-to the bounds) and the measurements themselves as node states. Solved with IPOPT through
-``casadi.nlpsol`` with the exact Hessian of the Lagrangian.
+where ŷ is the model simulated over the grid (RK4, :func:`identification.model.shoot`),
+measured at the node (or as the mean over the encoder window) and w_c a per-channel
+noise scale (u, ω). The θ model is contractive for θ > 0 (both velocity modes decay), so
+the simulation from the segment's initial state is well conditioned over any length and
+a single-shooting Gauss–Newton converges from the least-squares start; its Jacobian is
+the exact forward sensitivity of the RK4 simulation, including ∂ŷ/∂d (the switch nodes
+move with d). Steps are Levenberg–Marquardt (Marquardt scaling, Nielsen's damping
+update) on the normal equations, kept inside the bounds by a fraction-to-the-boundary
+rule; when d moves, the grid is rebuilt for the new switch times before the step is
+judged. Stop: the relative change of every parameter below ``REL_STEP`` or of the cost
+below ``REL_GAIN`` (*converged*), or the iteration limit, the time limit (*not
+converged*).
 
-Once converged the continuity constraints hold, so the solution is the single-shooting
-output-error estimate with free initial states x_{s,0}. The 95 % intervals come from its
-curvature (Gauss–Newton, e.g. Ljung 1999 §9.3): with J the Jacobian of the weighted
-predictions with respect to p = (θ, x_{1,0}, …, x_{S,0}) — the shooting nodes eliminated
-by the chain rule through the simulation — the covariance is the sandwich
+The noise scales start from the residuals of the starting point and are re-estimated
+from the converged residuals; when they moved by more than a factor 1.5 the problem is
+solved again from there.
 
-    Cov(p) = (JᵀJ)⁻¹ Jᵀ Σ J (JᵀJ)⁻¹,   Σ = diag(σ̂_c² / w_c²),
+Intervals from the curvature (Gauss–Newton, e.g. Ljung 1999 §9.3): with J the Jacobian of
+the weighted predictions the covariance of p is the sandwich
 
-with σ̂_c² the residual variance of channel c (dof-corrected); with w_c = σ̂_c this is the
-familiar σ̂² (JᵀJ)⁻¹. The θ block gives θ̂ ± t_{0.975, N−p} · sd.
+    Cov(p) = (JᵀJ)⁻¹ B (JᵀJ)⁻¹ · N/(N − p),
+
+B the heteroskedasticity-and-autocorrelation-consistent (HAC) estimate of the scores'
+covariance (Newey & West 1987, :func:`covariance`): for white residuals with w_c = σ̂_c it
+is the familiar σ̂² (JᵀJ)⁻¹, and when model error colours them (a twin, a real chair) the
+intervals widen as they should instead of claiming a precision the model does not have.
+θ̂ ± t_{0.975, N−p} · sd. A normal matrix whose smallest scaled
+eigenvalue is below ``RANK_TOL`` of the largest has no honest interval: the result says
+so (``degenerate``) and names the parameters of that direction.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 from scipy.stats import t as student_t
+
+from wheelchair_twin.identification.grid import Grid, build_grid
 from wheelchair_twin.identification.logs import Segment
-from wheelchair_twin.identification.model import (
-    SUBSTEPS,
-    interval_function,
-    interval_jacobians,
-    simulate,
-)
+from wheelchair_twin.identification.model import D_COL, Shot, predict, predict_jacobian, shoot, step_length
 
 #: Lower bound on θ1, θ2, θ4, θ6 (the physical bounds θ > 0).
 EPS = 1e-4
-#: Largest h·θ6/θ2 accepted for RK4 accuracy; more substeps are used above it.
-MAX_STIFFNESS = 0.5
-#: At most this many substeps per sample.
-MAX_SUBSTEPS = 100
-#: The NLP keeps h·θ6/θ2 ≤ this (RK4 is stable below 2.78), a linear constraint on θ.
-STABILITY = 2.0
+#: Default range of the input delay (s): a clock offset of −50 ms to a half-second dead
+#: time (real chairs: 0.05–0.3 s).
+DELAY_BOUNDS = (-0.05, 0.5)
+#: Convergence: every parameter's relative step, or the cost's relative decrease, below.
+REL_STEP = 1e-10
+REL_GAIN = 1e-15
+#: Scaled normal matrices with λ_min/λ_max below this are rank deficient.
+RANK_TOL = 1e-10
+#: Shortest Bartlett bandwidth of the HAC covariance (s): the chair's slow time constant
+#: θ1/θ4 is about 0.4 s, model error colours the residuals over about that long.
+HAC_SECONDS = 1.0
+NAMES = ("θ1", "θ2", "θ3", "θ4", "θ5", "θ6", "delay")
+POSITIVE = np.array([True, True, False, True, False, True])
+
+
+class SolveStopped(Exception):
+    """The time limit ran out (the caller decides what to report)."""
 
 
 @dataclass
 class OutputErrorResult:
-    """θ, its covariance and intervals, and what the solver did."""
+    """θ, the delay, their covariance and intervals, and what the solver did.
+
+    ``cov`` is 7×7 over (θ1…θ6, d); the d row and column are zero when d was given.
+    ``status``: ``"converged"``, ``"iteration limit"`` or ``"time limit"``.
+    """
 
     theta: np.ndarray
     cov: np.ndarray
     ci95: np.ndarray
+    delay: float
+    delay_ci95: tuple[float, float] | None
     x0: list[np.ndarray]
     sigma: np.ndarray
     n_samples: int
     dof: int
-    substeps: int
-    solver_status: str
+    step: float
+    status: str
     iterations: int
+    grid: Grid
+    shot: Shot
+    degenerate: list[str] = field(default_factory=list)
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    # names kept from the IPOPT estimator
+    @property
+    def solver_status(self) -> str:
+        return self.status
 
 
-def _bounds() -> tuple[np.ndarray, np.ndarray]:
-    lb = np.array([EPS, EPS, -np.inf, EPS, -np.inf, EPS])
-    ub = np.full(6, np.inf)
+class _Problem:
+    """Residuals and Jacobian of the weighted output error for a parameter vector."""
+
+    def __init__(self, segments: list[Segment], window: float, delay: float,
+                 estimate_delay: bool, h_max: float, encoder_step: float = 0.0) -> None:
+        self.segments = segments
+        self.window = window
+        self.est = estimate_delay
+        self.h_max = h_max
+        self.encoder_step = encoder_step
+        self.grid = build_grid(segments, window, delay, moving_switches=estimate_delay,
+                               encoder_step=encoder_step)
+        self.n_seg = self.grid.n_segments
+        self.nd = 1 if estimate_delay else 0
+        self.delay = delay
+
+    @property
+    def n_params(self) -> int:
+        return 6 + self.nd + 2 * self.n_seg
+
+    def unpack(self, p: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        th = p[:6]
+        d = float(p[6]) if self.est else self.delay
+        x0 = p[6 + self.nd:].reshape(-1, 2)
+        return th, d, x0
+
+    def grid_for(self, d: float) -> Grid:
+        if self.est and d != self.grid.delay:
+            self.grid = build_grid(self.segments, self.window, d, moving_switches=True,
+                                   encoder_step=self.encoder_step)
+        return self.grid
+
+    def evaluate(self, p: np.ndarray, scale: np.ndarray, derivs: bool):
+        """(weighted residuals (K, 2), :class:`Jacobian` or None, shot, grid)."""
+        th, d, x0 = self.unpack(p)
+        grid = self.grid_for(d)
+        shot = shoot(th, grid, x0, derivs=derivs, h=step_length(th, self.h_max))
+        r = (grid.Y - predict(grid, shot)) / scale
+        if not derivs:
+            return r, None, shot, grid
+        Jy = predict_jacobian(grid, shot) / scale[None, :, None]  # (K, 2, 9)
+        cols = list(range(6)) + ([D_COL] if self.est else [])
+        seg = np.repeat(np.arange(grid.n_segments), np.diff(grid.meas_seg))
+        return r, Jacobian(-Jy[:, :, cols], -Jy[:, :, 7:9], seg, grid.n_segments), shot, grid
+
+
+@dataclass
+class Jacobian:
+    """∂r/∂p in blocks: ``glob`` (K, 2, q) for θ (and d), ``local`` (K, 2, 2) for the
+    initial state of the measurement's segment ``seg`` (K,). The normal equations have an
+    arrow structure (a dense q×q block, one 2×2 block a segment) and are solved by the
+    Schur complement on θ, so many segments cost no more than one."""
+
+    glob: np.ndarray
+    local: np.ndarray
+    seg: np.ndarray
+    n_seg: int
+
+    def normal(self, r: np.ndarray):
+        """(A_θθ, A_θx (S, q, 2), A_xx (S, 2, 2), g_θ, g_x (S, 2)) of JᵀJ and Jᵀr."""
+        q = self.glob.shape[2]
+        Att = np.einsum("kci,kcj->ij", self.glob, self.glob)
+        gt = np.einsum("kci,kc->i", self.glob, r)
+        Atx = self._per_segment(np.einsum("kci,kcj->kij", self.glob, self.local))
+        Axx = self._per_segment(np.einsum("kci,kcj->kij", self.local, self.local))
+        gx = self._per_segment(np.einsum("kci,kc->ki", self.local, r))
+        return Att, Atx.reshape(-1, q, 2), Axx, gt, gx
+
+    def _per_segment(self, x: np.ndarray) -> np.ndarray:
+        """Sums of the rows of ``x`` over each segment (rows sorted by segment)."""
+        out = np.zeros((self.n_seg, *x.shape[1:]))
+        if x.shape[0] == 0:
+            return out
+        counts = np.bincount(self.seg, minlength=self.n_seg)
+        starts = np.r_[0, np.cumsum(counts)[:-1]]
+        full = counts > 0
+        out[full] = np.add.reduceat(x, starts[full], axis=0)
+        return out
+
+
+def _solve(Att, Atx, Axx, gt, gx, mu: float):
+    """(Δθ, Δx (S, 2)) of (A + μ diag A) Δ = −g by the Schur complement on θ; raises
+    LinAlgError when singular."""
+    dt = np.diag(Att).copy()
+    dx = np.diagonal(Axx, axis1=1, axis2=2).copy()
+    big = max(float(np.max(dt)) if dt.size else 0.0, float(np.max(dx)) if dx.size else 0.0)
+    floor = 1e-12 * max(big, 1e-300)
+    Att = Att + mu * np.diag(np.maximum(dt, floor))
+    Axx = Axx + mu * np.einsum("si,ij->sij", np.maximum(dx, floor), np.eye(2))
+    Axx_inv = np.linalg.inv(Axx)
+    M = np.einsum("sqa,sab->sqb", Atx, Axx_inv)  # A_θx A_xx⁻¹
+    S = Att - np.einsum("sqb,spb->qp", M, Atx)
+    rhs = gt - np.einsum("sqb,sb->q", M, gx)
+    d_th = np.linalg.solve(S, -rhs)
+    d_x = -np.einsum("sab,sb->sa", Axx_inv, gx + np.einsum("sqa,q->sa", Atx, d_th))
+    return d_th, d_x
+
+
+def _quad(Att, Atx, Axx, d_th, d_x) -> float:
+    """Δᵀ A Δ in blocks."""
+    return float(d_th @ Att @ d_th + 2 * np.einsum("q,sqa,sa->", d_th, Atx, d_x)
+                 + np.einsum("sa,sab,sb->", d_x, Axx, d_x))
+
+
+def _bounds(problem: _Problem, delay_bounds: tuple[float, float]):
+    P = problem.n_params
+    lb = np.full(P, -np.inf)
+    ub = np.full(P, np.inf)
+    lb[:6] = np.where(POSITIVE, EPS, -np.inf)
+    if problem.est:
+        lb[6], ub[6] = delay_bounds
     return lb, ub
 
 
-def _layout(segments: list[Segment]):
-    """Node indices of the intervals (from, to) and of the first nodes of the segments."""
-    start = np.cumsum([0] + [len(s) for s in segments])
-    frm = np.concatenate([np.arange(a, b - 1) for a, b in zip(start[:-1], start[1:],
-                                                              strict=True)])
-    return start, frm, frm + 1
+def _fraction_to_boundary(p: np.ndarray, dp: np.ndarray, lb: np.ndarray,
+                          ub: np.ndarray) -> float:
+    """Largest α ≤ 1 that keeps p + α dp at least 10 % of the way from each bound."""
+    alpha = 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.where(dp < 0, 0.9 * (lb - p) / dp, np.inf)
+        hi = np.where(dp > 0, 0.9 * (ub - p) / dp, np.inf)
+    alpha = min(alpha, float(np.nanmin(lo)), float(np.nanmin(hi)))
+    return max(alpha, 0.0)
 
 
-def _stack(segments: list[Segment]):
-    Y = np.vstack([np.column_stack((s.u, s.w)) for s in segments])
-    ref = np.vstack([np.column_stack((s.u_ref[:-1], s.w_ref[:-1])) for s in segments])
-    T = np.concatenate([np.diff(s.t) for s in segments])
-    return Y, ref, T
-
-
-def _substeps_for(theta: np.ndarray, T: np.ndarray, minimum: int) -> int:
-    stiff = float(np.max(T)) * abs(theta[5]) / max(theta[1], EPS)
-    return int(min(MAX_SUBSTEPS, max(minimum, np.ceil(stiff / MAX_STIFFNESS))))
-
-
-def _residual_scale(theta, segments, substeps, window) -> np.ndarray:
-    res = []
-    for s in segments:
-        _, y = simulate(theta, s.t, s.u_ref, s.w_ref, (s.u[0], s.w[0]), substeps=substeps,
-                        window=window)
-        res.append(np.column_stack((s.u, s.w)) - y)
-    r = np.vstack(res)
-    scale = np.sqrt(np.mean(r**2, axis=0))
-    return np.maximum(scale, 1e-6)
-
-
-def _gauss_newton_hessian(z: ca.MX, p: ca.MX, r: ca.MX, ng: int) -> ca.Function:
-    """Constrained Gauss–Newton Hessian of the Lagrangian, ``σ_f · triu(J_rᵀ J_r)``.
-
-    The curvature of the continuity constraints is left out (Bock's generalised
-    Gauss–Newton for multiple shooting): it vanishes at a zero-residual solution and is small
-    for small residuals, and dropping it saves the exact Hessian of 3000 RK4 intervals,
-    which costs more than everything else together. The reduced Hessian on the
-    constraints' null space is then the single-shooting Gauss–Newton matrix, positive
-    definite when θ is identifiable.
-    """
-    lam_f = ca.MX.sym("lam_f")
-    lam_g = ca.MX.sym("lam_g", ng)
-    jr = ca.jacobian(r, z)
-    hess = lam_f * ca.triu(ca.mtimes(jr.T, jr))
-    return ca.Function("gn_hess", [z, p, lam_f, lam_g], [hess],
-                       ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
-
-
-class _MultipleShooting:
-    """The multiple-shooting NLP of a set of segments, built once, solved warm."""
-
-    def __init__(self, segments: list[Segment], substeps: int, window: float,
-                 max_iter: int) -> None:
-        start, frm, to = _layout(segments)
-        Y, ref, T = _stack(segments)
-        self.n_nodes = n_nodes = Y.shape[0]
-        self.substeps = substeps
-        F = interval_function(substeps, window)
-        Fm = F.map(len(frm), "serial")
-        th = ca.MX.sym("theta", 6)
-        Xv = ca.MX.sym("X", 2 * n_nodes)
-        W = ca.MX.sym("inv_scale", 2)  # 1 / noise scale of (u, ω)
-        X = ca.reshape(Xv, 2, n_nodes)
-        xn, yn = Fm(X[:, frm.tolist()], ca.DM(ref.T), th, ca.DM(T[None, :]))
-        # continuity, then θ2 − c θ6 ≥ 0 so that RK4 stays stable (h θ6/θ2 ≤ STABILITY)
-        self.c_stab = float(np.max(T)) / substeps / STABILITY
-        g = ca.vertcat(ca.vec(X[:, to.tolist()] - xn), th[1] - self.c_stab * th[5])
-        first = start[:-1].tolist()
-        if window > 0.0:
-            # measurement = mean over the window, a function of the previous node and θ
-            r_to = (ca.DM(Y[to].T) - yn) * ca.repmat(W, 1, len(to))
-            r_first = (ca.DM(Y[first].T) - X[:, first]) * ca.repmat(W, 1, len(first))
-            r = ca.vertcat(ca.vec(r_to), ca.vec(r_first))
-        else:
-            # measurement = node state: residuals linear in the nodes, constant GN Hessian
-            r = ca.vec((ca.DM(Y.T) - X) * ca.repmat(W, 1, n_nodes))
-        z = ca.vertcat(th, Xv)
-        nlp = {"x": z, "p": W, "f": 0.5 * ca.sumsqr(r), "g": g}
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.max_iter": max_iter, "ipopt.tol": 1e-10,
-                "ipopt.acceptable_tol": 1e-8,
-                "hess_lag": _gauss_newton_hessian(z, W, r, g.numel())}
-        self.solver = ca.nlpsol("oe", "ipopt", nlp, opts)
-        lb, ub = _bounds()
-        self.lbx = np.concatenate((lb, np.full(2 * n_nodes, -np.inf)))
-        self.ubx = np.concatenate((ub, np.full(2 * n_nodes, np.inf)))
-        self.lbg = np.zeros(g.numel())
-        self.ubg = np.r_[np.zeros(g.numel() - 1), np.inf]
-
-    def solve(self, theta0: np.ndarray, X0: np.ndarray, scale: np.ndarray):
-        """(θ, node states (n, 2), IPOPT stats) from the start (θ0, X0)."""
-        sol = self.solver(x0=np.concatenate((theta0, X0.ravel())), p=1.0 / scale,
-                          lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
-        w = np.asarray(sol["x"]).ravel()
-        return w[:6], w[6:].reshape(self.n_nodes, 2), self.solver.stats()
-
-
-def covariance(theta: np.ndarray, segments: list[Segment], X: np.ndarray, scale: np.ndarray,
-               substeps: int, window: float) -> tuple[np.ndarray, np.ndarray, int]:
-    """Sandwich Gauss–Newton covariance of (θ, x0 per segment); θ block, σ̂, dof.
-
-    The Jacobian of the predictions with respect to (θ, x_{s,0}) is propagated by the
-    chain rule through the intervals at the converged node states ``X`` (which satisfy the
-    continuity constraints): S_{k+1} = ∂F/∂x S_k + [∂F/∂θ, 0].
-    """
-    Jf = interval_jacobians(substeps, window)
-    start, frm, to = _layout(segments)
-    Y, ref, T = _stack(segments)
-    n_seg = len(segments)
-    p = 6 + 2 * n_seg
-    Jm = Jf.map(len(frm), "serial")
-    fx, fth, gx, gth = (np.asarray(a) for a in Jm(X[frm].T, ref.T, theta, T[None, :]))
-    # casadi maps stack the (2×2) / (2×6) blocks horizontally
-    fx = fx.reshape(2, len(frm), 2).transpose(1, 0, 2)
-    fth = fth.reshape(2, len(frm), 6).transpose(1, 0, 2)
-    gx = gx.reshape(2, len(frm), 2).transpose(1, 0, 2)
-    gth = gth.reshape(2, len(frm), 6).transpose(1, 0, 2)
-    n = Y.shape[0]
-    Jac = np.zeros((n, 2, p))
-    residual = np.zeros((n, 2))
-    j = 0
-    for s, seg in enumerate(segments):
-        a = start[s]
-        S = np.zeros((2, p))
-        S[:, 6 + 2 * s: 8 + 2 * s] = np.eye(2)
-        Jac[a] = S
-        residual[a] = Y[a] - X[a]
-        for k in range(a, a + len(seg) - 1):
-            Sth = np.zeros((2, p))
-            Sth[:, :6] = fth[j]
-            Gth = np.zeros((2, p))
-            Gth[:, :6] = gth[j]
-            Jac[k + 1] = gx[j] @ S + Gth
-            S = fx[j] @ S + Sth
-            j += 1
-    # predicted measurements for the residuals
-    for s, seg in enumerate(segments):
-        a = start[s]
-        _, yhat = simulate(theta, seg.t, seg.u_ref, seg.w_ref, X[a], substeps=substeps,
-                           window=window)
-        residual[a:a + len(seg)] = Y[a:a + len(seg)] - yhat
-    dof = 2 * n - p
-    sigma2 = np.sum(residual**2, axis=0) / (dof / 2)
-    Jw = Jac / scale[None, :, None]
-    A = np.einsum("nci,ncj->ij", Jw, Jw)
-    B = np.einsum("nci,c,ncj->ij", Jw, sigma2 / scale**2, Jw)
-    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
-        return np.full((6, 6), np.nan), np.sqrt(sigma2), dof
-    Ainv = np.linalg.pinv(A)
-    cov = Ainv @ B @ Ainv
-    return cov[:6, :6], np.sqrt(sigma2), dof
-
-
-def estimate(segments: list[Segment], theta0: np.ndarray, *, substeps: int = SUBSTEPS,
-             window: float = 0.0, max_iter: int = 200) -> OutputErrorResult:
-    """Output-error θ from the segments, started at ``theta0`` (e.g. the LS baseline)."""
-    lb, _ = _bounds()
-    theta0 = np.maximum(np.asarray(theta0, float), np.where(np.isfinite(lb), 10 * EPS, -np.inf))
-    Y, _, T = _stack(segments)
-    steps = _substeps_for(theta0, T, substeps)
-    # start inside the RK4 stability constraint of the NLP
-    theta0[1] = max(theta0[1], 2.0 * float(np.max(T)) / steps / STABILITY * abs(theta0[5]))
-    scale = _residual_scale(theta0, segments, steps, window)
-    nlp = _MultipleShooting(segments, steps, window, max_iter)
-    theta, X, stats = nlp.solve(theta0, Y.copy(), scale)
-    iters = int(stats.get("iter_count", 0))
-    # Re-solve if θ moved to where the integrator needs more substeps, or if the noise
-    # scales of the initial guess were far from the final residuals.
-    for _ in range(2):
-        need = _substeps_for(theta, T, substeps)
-        new_scale = _residual_scale(theta, segments, max(steps, need), window)
-        ratio = (new_scale / scale) / (new_scale / scale).mean()
-        if need <= steps and np.all(np.abs(np.log(ratio)) < np.log(1.5)):
+def _levenberg_marquardt(problem: _Problem, p: np.ndarray, scale: np.ndarray,
+                         lb: np.ndarray, ub: np.ndarray, *, max_iter: int,
+                         deadline: float | None,
+                         progress: Callable[[int, float], None] | None):
+    """Minimise ½‖r(p)‖² within the bounds; (p, status, iterations)."""
+    r, J, _, _ = problem.evaluate(p, scale, True)
+    cost = 0.5 * float(np.sum(r * r))
+    mu = 1e-3
+    nu = 2.0
+    q = 6 + problem.nd
+    status = "iteration limit"
+    it = 0
+    for it in range(1, max_iter + 1):
+        if deadline is not None and time.monotonic() > deadline:
+            status = "time limit"
             break
-        if need > steps:
-            steps = need
-            nlp = _MultipleShooting(segments, steps, window, max_iter)
-        scale = new_scale
-        theta, X, stats = nlp.solve(theta, X, scale)
-        iters += int(stats.get("iter_count", 0))
-    cov, sigma, dof = covariance(theta, segments, X, scale, steps, window)
+        Att, Atx, Axx, gt, gx = J.normal(r)
+        accepted = False
+        for _ in range(30):
+            try:
+                d_th, d_x = _solve(Att, Atx, Axx, gt, gx, mu)
+            except np.linalg.LinAlgError:
+                mu *= nu
+                nu *= 2.0
+                continue
+            dp = np.concatenate((d_th, d_x.ravel()))
+            alpha = _fraction_to_boundary(p, dp, lb, ub)
+            dp = alpha * dp
+            pred = -(float(gt @ dp[:q] + gx.ravel() @ dp[q:])
+                     + 0.5 * _quad(Att, Atx, Axx, dp[:q], dp[q:].reshape(-1, 2)))
+            p_new = p + dp
+            r_new, _, _, _ = problem.evaluate(p_new, scale, False)
+            cost_new = 0.5 * float(np.sum(r_new * r_new))
+            rho = (cost - cost_new) / pred if pred > 0 else -1.0
+            if np.isfinite(cost_new) and cost_new < cost and rho > 0:
+                mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                nu = 2.0
+                accepted = True
+                break
+            mu *= nu
+            nu *= 2.0
+        if not accepted:
+            status = "converged"  # no step decreases the cost: a (local) minimum
+            break
+        rel = np.abs(dp) / np.maximum(np.abs(p), 1e-3)
+        gain = (cost - cost_new) / max(cost, 1e-300)
+        p = p_new
+        cost = cost_new
+        r, J, _, _ = problem.evaluate(p, scale, True)
+        if progress is not None:
+            progress(it, cost)
+        if float(np.max(rel)) < REL_STEP or gain < REL_GAIN:
+            status = "converged"
+            break
+    if status == "converged":
+        p, r, J = _polish(problem, p, r, J, scale, lb, ub)
+    return p, status, it
+
+
+def _polish(problem: _Problem, p, r, J, scale, lb, ub, steps: int = 3):
+    """Undamped Gauss–Newton steps at the minimum, taken while tiny (relative < 1e-6):
+    there the cost no longer resolves the parameters (its change is below its rounding),
+    but the linearised normal equations still do, so the estimate is the stationary point
+    itself and not wherever the cost test happened to stop."""
+    for _ in range(steps):
+        try:
+            d_th, d_x = _solve(*J.normal(r), 0.0)
+        except np.linalg.LinAlgError:
+            break
+        dp = np.concatenate((d_th, d_x.ravel()))
+        rel = float(np.max(np.abs(dp) / np.maximum(np.abs(p), 1e-3)))
+        if not rel < 1e-6 or _fraction_to_boundary(p, dp, lb, ub) < 1.0:
+            break
+        p = p + dp
+        r, J, _, _ = problem.evaluate(p, scale, True)
+        if rel < 1e-13:
+            break
+    return p, r, J
+
+
+def _initial_state(grid: Grid) -> np.ndarray:
+    """The first measurement of each segment as its initial state."""
+    out = np.zeros((grid.n_segments, 2))
+    for s in range(grid.n_segments):
+        a, b = grid.meas_seg[s], grid.meas_seg[s + 1]
+        if b > a:
+            out[s] = grid.Y[a]
+    return out
+
+
+def _scales(problem: _Problem, p: np.ndarray) -> np.ndarray:
+    r, _, _, _ = problem.evaluate(p, np.ones(2), False)
+    return np.maximum(np.sqrt(np.mean(r**2, axis=0)), 1e-6)
+
+
+def hac_lags(grid: Grid) -> int:
+    """Bartlett bandwidth (samples) of the HAC covariance: the Newey–West rule
+    ⌊4 (n/100)^(2/9)⌋ or ``HAC_SECONDS`` of samples, whichever is longer."""
+    n = max(grid.n_meas, 1)
+    dt = float(np.median(np.diff(grid.times[grid.meas_node]))) if n > 1 else 0.1
+    nw = int(4 * (n / 100.0) ** (2.0 / 9.0))
+    return max(1, nw, int(np.ceil(HAC_SECONDS / max(dt, 1e-6))))
+
+
+def covariance(J: Jacobian, r: np.ndarray, meas_seg: np.ndarray, lags: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """HAC sandwich covariance of θ (and d) and the scaled Schur complement's eigenvalues.
+
+    ``J`` and ``r`` (K, 2) are the weighted Jacobian and residuals. The segments' initial
+    states are nuisance parameters: with S = A_θθ − Σ_s A_θx A_xx⁻¹ A_xθ (the normal matrix
+    of θ with them eliminated) the score of measurement k is g_k = J_θkᵀ r_k −
+    A_θx A_xx⁻¹ J_xkᵀ r_k, and the middle of the sandwich is Newey & West's (1987)
+    B = Σ_{|l| ≤ L} w_l Γ_l, Γ_l = Σ_k g_k g_{k+l}ᵀ within each segment, Bartlett weights
+    w_l = 1 − |l|/(L+1): honest intervals when model error colours the residuals, the usual
+    σ̂² S⁻¹ (up to sampling noise) when they are white. Cov = S⁻¹ B S⁻¹ · N/(N − p).
+    """
+    Att, Atx, Axx, _, _ = J.normal(r)
+    finite = bool(np.all(np.isfinite(Att)) and np.all(np.isfinite(Axx)))
+    q = Att.shape[0]
+    if not finite:
+        return np.full((q, q), np.nan), np.full(q, np.nan)
+    try:
+        M = np.einsum("sqa,sab->sqb", Atx, np.linalg.inv(Axx))
+    except np.linalg.LinAlgError:
+        return np.full((q, q), np.nan), np.zeros(q)
+    S = Att - np.einsum("sqb,spb->qp", M, Atx)
+    g = np.einsum("kci,kc->ki", J.glob, r) - np.einsum(
+        "kqa,ka->kq", M[J.seg], np.einsum("kca,kc->ka", J.local, r))
+    B = np.zeros_like(S)
+    for s in range(meas_seg.size - 1):
+        gs = g[meas_seg[s]: meas_seg[s + 1]]
+        B += gs.T @ gs
+        for lag in range(1, min(lags, gs.shape[0] - 1) + 1):
+            G = gs[:-lag].T @ gs[lag:]
+            B += (1.0 - lag / (lags + 1.0)) * (G + G.T)
+    d = np.sqrt(np.maximum(np.diag(S), 1e-300))
+    eig = np.linalg.eigvalsh(S / np.outer(d, d))
+    n = r.size
+    dof = max(1, n - q - 2 * J.n_seg)
+    Sinv = np.linalg.pinv(S)
+    return Sinv @ B @ Sinv * (n / dof), eig
+
+
+def _weak_directions(J: Jacobian, r: np.ndarray, n_named: int) -> list[str]:
+    """Names of the parameters in the Schur complement's near-null directions."""
+    Att, Atx, Axx, _, _ = J.normal(r)
+    try:
+        S = Att - np.einsum("sqb,spb->qp", np.einsum("sqa,sab->sqb", Atx,
+                                                     np.linalg.pinv(Axx)), Atx)
+    except np.linalg.LinAlgError:
+        return list(NAMES[:n_named])
+    d = np.sqrt(np.maximum(np.diag(S), 0.0))
+    out = [NAMES[i] for i in np.flatnonzero(d[:n_named] <= 0)]
+    ok = d > 0
+    if ok.sum() >= 1:
+        C = S[np.ix_(ok, ok)] / np.outer(d[ok], d[ok])
+        w, V = np.linalg.eigh(C)
+        idx = np.flatnonzero(ok)
+        for k in np.flatnonzero(w < RANK_TOL * max(float(w[-1]), 1e-300)):
+            for i in idx[np.abs(V[:, k]) > 0.3]:
+                if i < n_named and NAMES[i] not in out:
+                    out.append(NAMES[i])
+    return out
+
+
+def estimate(segments: list[Segment], theta0: np.ndarray, *, window: float = 0.0,
+             delay: float = 0.0, estimate_delay: bool = False,
+             delay_bounds: tuple[float, float] = DELAY_BOUNDS, max_iter: int = 200,
+             h_max: float | None = None, deadline: float | None = None,
+             progress: Callable[[int, float], None] | None = None,
+             encoder_step: float = 0.0) -> OutputErrorResult:
+    """Output-error θ (and d) from the segments, started at ``theta0`` (e.g. the LS
+    estimate) and ``delay``; ``deadline`` is a ``time.monotonic()`` instant."""
+    from wheelchair_twin.identification.model import H_MAX
+
+    h_max = H_MAX if h_max is None else h_max
+    lo, hi = delay_bounds
+    d0 = float(np.clip(delay, lo, hi)) if estimate_delay else float(delay)
+    problem = _Problem(segments, window, d0, estimate_delay, h_max, encoder_step)
+    theta0 = np.asarray(theta0, float).copy()
+    theta0[POSITIVE] = np.maximum(theta0[POSITIVE], 10 * EPS)
+    p = np.concatenate((theta0, [d0] if estimate_delay else [],
+                        _initial_state(problem.grid).ravel()))
+    lb, ub = _bounds(problem, delay_bounds)
+    scale = _scales(problem, p)
+    iters = 0
+    status = "iteration limit"
+    for _ in range(3):
+        p, status, n = _levenberg_marquardt(problem, p, scale, lb, ub, max_iter=max_iter,
+                                            deadline=deadline, progress=progress)
+        iters += n
+        new = _scales(problem, p)
+        ratio = (new / scale) / np.exp(np.mean(np.log(new / scale)))
+        scale = new
+        if status != "converged" or np.all(np.abs(np.log(ratio)) < np.log(1.5)):
+            break
+    r, J, shot, grid = problem.evaluate(p, scale, True)
+    r_raw = r * scale
+    P = problem.n_params
+    dof = max(1, r.size - P)
+    sigma = np.sqrt(np.sum(r_raw**2, axis=0) / max(dof / 2, 1))
+    cov_q, eig = covariance(J, r, grid.meas_seg, hac_lags(grid))
+    nd = problem.nd
+    cov = np.zeros((7, 7))
+    cov[:6 + nd, :6 + nd] = cov_q
+    th, d, x0 = problem.unpack(p)
     half = student_t.ppf(0.975, dof) * np.sqrt(np.maximum(np.diag(cov), 0.0))
-    ci = np.column_stack((theta - half, theta + half))
-    start, _, _ = _layout(segments)
-    x0 = [X[a].copy() for a in start[:-1]]
-    return OutputErrorResult(theta, cov, ci, x0, sigma, int(Y.shape[0]), dof, steps,
-                             str(stats.get("return_status", "")), iters)
+    ci = np.column_stack((th - half[:6], th + half[:6]))
+    degenerate = []
+    if not np.all(np.isfinite(cov_q)) or not (np.isfinite(eig).all() and
+                                              eig[0] >= RANK_TOL * max(eig[-1], 1e-300)):
+        degenerate = _weak_directions(J, r, 6 + nd) or ["θ"]
+    return OutputErrorResult(
+        theta=th.copy(), cov=cov, ci95=ci, delay=d,
+        delay_ci95=(d - half[6], d + half[6]) if estimate_delay else None,
+        x0=[x.copy() for x in x0], sigma=sigma, n_samples=grid.n_meas, dof=dof,
+        step=step_length(th, h_max), status=status, iterations=iters, grid=grid, shot=shot,
+        degenerate=degenerate)

@@ -80,8 +80,42 @@ def simulated_log(theta: np.ndarray, duration: float = 300.0, dt: float = 0.1,
     return Segment(t, u_ref, w_ref, noisy[:, 0], noisy[:, 1], source), truth
 
 
-def write_log(path: str | os.PathLike[str], seg: Segment, window: float = 0.01) -> None:
-    """Write a segment as a CSV or MCAP log with :class:`twin.logs.LogWriter`."""
+def simulated_async_log(theta: np.ndarray, n_samples: int = 3000, odom_hz: float = 50.0,
+                        cmd_hz: float = 20.0, delay: float = 0.05, sigma: float = 0.01,
+                        seed: int = 0, jitter: float = 0.001,
+                        source: str = "<simulated async>") -> Segment:
+    """A log as a real chair's bag has it: ``n_samples`` odometry stamps at ``odom_hz``
+    and commands at ``cmd_hz``, each with its own phase and ``jitter`` (s), the commands
+    acting ``delay`` s after their stamps, white noise ``sigma`` on u and ω (seeded).
+
+    The truth is the θ model on the grid of those stamps with 1 ms RK4 steps.
+    """
+    from wheelchair_twin.identification.grid import build_grid
+    from wheelchair_twin.identification.model import shoot
+
+    rng = np.random.default_rng(seed)
+    t_odom = 0.3 + np.arange(n_samples) / odom_hz + rng.uniform(-jitter, jitter, n_samples)
+    t_odom = np.sort(t_odom)
+    n_cmd = int(np.ceil((t_odom[-1] + 1.0) * cmd_hz))
+    t_cmd = np.sort(0.013 + np.arange(n_cmd) / cmd_hz + rng.uniform(-jitter, jitter, n_cmd))
+    u_cmd, w_cmd = excitation(n_cmd, 1.0 / cmd_hz, seed)
+    cmd = (t_cmd, u_cmd, w_cmd)
+    z = np.zeros(n_samples)
+    seg = Segment(t_odom, z, z, z, z, source, 0, cmd)
+    grid = build_grid([seg], 0.0, delay)
+    shot = shoot(np.asarray(theta, float), grid, np.zeros(2), h=1e-3)
+    y = shot.X[grid.meas_node]
+    k0 = grid.kept[0]
+    t = t_odom[k0:]
+    noisy = y + sigma * rng.standard_normal(y.shape)
+    idx = np.searchsorted(t_cmd, t, side="right") - 1
+    return Segment(t, u_cmd[idx], w_cmd[idx], noisy[:, 0], noisy[:, 1], source, 0, cmd)
+
+
+def write_log(path: str | os.PathLike[str], seg: Segment, window: float = 0.0) -> None:
+    """Write a segment as a CSV or MCAP log with :class:`twin.logs.LogWriter`; the log
+    records ``window`` as its encoder window (0: the instantaneous measurements that
+    :func:`simulated_log` makes by default)."""
     from wheelchair_twin.twin.logs import LogWriter
     from wheelchair_twin.twin.observation import Encoders
 

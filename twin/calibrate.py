@@ -2,7 +2,9 @@
 
 The centre of mass is kept at least ``MIN_B`` ahead of the axle (else the chair rocks
 back onto its anti-tip rollers under acceleration) and the motor's resistance and
-constants stay those of the default chair.
+constants stay those of the default chair. The servo must stay stable under the twin's
+explicit 2 ms step (:func:`twin.chair.stepped_theta`): h θ6/θ2 ≤ ``MAX_STEP_STIFFNESS``
+and a wheel off the ground h·D/I ≤ 1 (:func:`twin.chair.wheel_step_stability`).
 
 Inverse of :func:`twin.chair.theta_from_physics`: a bounded nonlinear least-squares fit
 (scipy ``least_squares``, trust-region reflective) of the servo gains (kPT, kPR, kDT),
@@ -20,14 +22,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 from scipy.optimize import least_squares
-from wheelchair_twin.twin.chair import (
-    ChairParameters,
-    MassProperties,
-    chair_mjcf,
-    mass_properties,
-    theta_from_physics,
-    theta_of_parameters,
-)
+
+from wheelchair_twin.twin.chair import TIMESTEP, ChairParameters, MassProperties, chair_mjcf, mass_properties, stepped_theta, theta_from_physics, theta_of_parameters, wheel_step_stability
 
 #: name → (lower, upper) bounds of the calibrated constants (SI units).
 BOUNDS: dict[str, tuple[float, float]] = {
@@ -42,6 +38,8 @@ BOUNDS: dict[str, tuple[float, float]] = {
 }
 #: smallest centre-of-mass offset ahead of the axle (m): backward tipping margin.
 MIN_B = 0.045
+#: largest h θ6/θ2 (and h θ4/θ1) of a calibrated chair under the explicit step h.
+MAX_STEP_STIFFNESS = 0.5
 #: tolerances for "met": relative for θ1, θ2, θ4, θ6; absolute for θ3, θ5.
 REL_TOL = 0.01
 ABS_TOL = 0.001
@@ -89,18 +87,25 @@ def calibrate(theta: np.ndarray, *, base: ChairParameters | None = None,
     def params(x: np.ndarray) -> ChairParameters:
         return base.replace(**dict(zip(names, map(float, x), strict=True)))
 
-    def theta_of(x: np.ndarray) -> np.ndarray:
+    def continuous(x: np.ndarray) -> np.ndarray:
         p = params(x)
         mp = _with_occupant(base_mp, p.occupant_mass, p.occupant_x, p.occupant_gyration)
-        return theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin), mp)
+        return theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin), mp, 0.0)
 
     def residual(x: np.ndarray) -> np.ndarray:
         p = params(x)
         mp = _with_occupant(base_mp, p.occupant_mass, p.occupant_x, p.occupant_gyration)
+        th = continuous(x)
+        stiff = TIMESTEP * max(th[5] / th[1], th[3] / th[0])
+        if stiff < MAX_STEP_STIFFNESS:
+            th = stepped_theta(th)  # what the stepped twin shows
         # the centre of mass must stay MIN_B ahead of the axle, or the chair rocks back
-        # onto its anti-tip rollers when it accelerates (and stops being a unicycle)
-        tip = 100.0 * max(0.0, MIN_B - mp.b)
-        return np.append((theta_of(x) - theta) / scale, tip)
+        # onto its anti-tip rollers when it accelerates (and stops being a unicycle); the
+        # servo must stay stable under the explicit step, on the ground and off it
+        penalties = 100.0 * np.array([max(0.0, MIN_B - mp.b),
+                                      max(0.0, stiff - MAX_STEP_STIFFNESS),
+                                      max(0.0, wheel_step_stability(p, spin) - 1.0)])
+        return np.concatenate(((th - theta) / scale, penalties))
 
     x0 = np.clip(np.array([getattr(base, n) for n in names]), lo, hi)
     best = None

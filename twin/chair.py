@@ -37,6 +37,32 @@ How the MJCF realises the servo exactly, with MuJoCo's own actuators:
   with kDR = kDT d/2 that inertia is diagonal, ka r kDT/Ra per wheel, and MuJoCo models it
   exactly as joint ``armature`` (on top of the rotor's reflected inertia);
 * the motor current limit bounds each actuator's force (``forcerange``).
+
+What the physics adds to the formulas, measured (step responses at 1 kHz and 10 Hz
+excitation fits of noise-free runs, ``tests/test_identification_twin.py``), and what the
+MJCF does about it:
+
+* **The servo's update rate.** MuJoCo's ``implicitfast`` integrator treats the servo's
+  velocity feedback implicitly in the velocity update but not in the contact solver; the
+  wheels then act as if each had h·D_ww more inertia (D_ww ≈ 85 N·m·s from the stiff yaw
+  servo), +6 % on θ1 at h = 2 ms (+3 % at 1 ms), independent of kPT and of the mass. The
+  chair is therefore stepped with semi-implicit Euler with every velocity force explicit
+  (``integrator="Euler"``, ``eulerdamp`` off): the servo is a 500 Hz digital servo that
+  reads the velocity at the start of each step h. Over one step each velocity mode
+  follows v⁺ = v + h (ref − θ4 v)/θ1, which is the exact zero-order-hold sampling of the
+  continuous model with θ1' = −h θ4 / ln(1 − h θ4/θ1) and the other θ unchanged (same
+  for θ2', θ6); :func:`theta_from_physics` returns these θ' of the stepped chair
+  (θ1 −0.3 %, θ2 −5 % at the defaults; the explicit step needs h θ6/θ2 < 2).
+* **Casters.** Swivelling casters with rolling friction drag the chair (θ4 +0.7 %, θ6
+  +0.2 % from the roll damping, θ1 +0.4 % from the caster wheels' spin) and their swivel
+  and roll joints add a slow yaw mode (θ2 +2 % in 10 Hz fits). The model's casters are
+  ideal: frictionless spheres (``condim="1"``) fixed to the chair, which carry weight and
+  nothing else, as the unicycle model assumes.
+* **Tyre compliance.** The soft friction of MuJoCo's contacts lets the tyres creep under
+  load (θ2 +1.6 % in 10 Hz fits); a near-rigid impedance (``solimp`` 0.99–0.999) removes it
+  at no cost (``noslip_iterations`` does too, at +20 % a step).
+* Wheel-axis and yaw inertia of the compiled model agree with m, b, Iz and Ie to 1e-7
+  (``tests/test_chair.py``); the encoder window (20 ms) is the identification's business.
 """
 
 from __future__ import annotations
@@ -90,7 +116,7 @@ class ChairParameters:
     current_limit: float = 60.0  # A
     # low-level PD speed servo (Martins et al. 2008); kDR = kDT d/2 (see module doc)
     kpt: float = 152.34  # V/(m/s)
-    kpr: float = 772.0  # V/(rad/s)
+    kpr: float = 742.0  # V/(rad/s)
     kdt: float = 5.0018  # V/(m/s²)
     # floor contact
     tyre_friction: float = 1.0
@@ -104,17 +130,45 @@ class ChairParameters:
         return dataclasses.replace(self, **changes)
 
 
+#: Physics timestep of the chair's MJCF (s); the servo acts once per step.
+TIMESTEP = 0.002
+#: Gravity (m/s²), as MuJoCo's default.
+GRAVITY = 9.81
+
+
 @dataclass(frozen=True)
 class MassProperties:
-    """Total mass m, centre-of-mass offset b ahead of the axle, yaw inertia Iz about G."""
+    """Total mass m, centre-of-mass offset b ahead of the axle, yaw inertia Iz about G,
+    and the centre of mass's height above the axle (m; for the tipping limit)."""
 
     mass: float
     b: float
     iz: float
+    height: float = 0.0
 
 
-def theta_from_physics(p: ChairParameters, mp: MassProperties) -> np.ndarray:
-    """θ1…θ6 implied by the chair's constants (Martins et al. 2008; module docstring)."""
+def stepped_theta(theta: np.ndarray, timestep: float = TIMESTEP) -> np.ndarray:
+    """θ of the chair stepped by explicit (semi-implicit) Euler at ``timestep``.
+
+    One step maps v to v + h (ref − θ4 v)/θ1, the exact zero-order-hold sampling of the
+    continuous model with θ1' = −h θ4 / ln(1 − h θ4/θ1) and θ4, θ3 unchanged (equal gains);
+    likewise θ2' from θ2, θ6 (θ5 u ω changes the decay by O(h θ5 u), neglected). ``nan``
+    where the step is unstable (h θ4/θ1 ≥ 1 has no sampled equivalent). 0 returns θ.
+    """
+    out = np.array(theta, float)
+    if timestep <= 0.0:
+        return out
+    for j, k in ((0, 3), (1, 5)):
+        x = timestep * out[k] / out[j]
+        out[j] = -timestep * out[k] / np.log1p(-x) if 0.0 < x < 1.0 else (
+            out[j] if x <= 0.0 else np.nan)
+    return out
+
+
+def theta_from_physics(p: ChairParameters, mp: MassProperties,
+                       timestep: float = TIMESTEP) -> np.ndarray:
+    """θ1…θ6 implied by the chair's constants (Martins et al. 2008; module docstring),
+    for the chair stepped at ``timestep`` (:func:`stepped_theta`; 0: continuous time)."""
     m, b, iz = mp.mass, mp.b, mp.iz
     r, d = p.wheel_radius, p.track
     ra_ka = p.motor_ra / p.motor_ka
@@ -128,7 +182,7 @@ def theta_from_physics(p: ChairParameters, mp: MassProperties) -> np.ndarray:
     t4 = ra_ka * emf / (r * p.kpt) + 1.0
     t5 = ra_ka * m * b * r / (d * p.kpr)
     t6 = ra_ka * emf * d / (2 * r * p.kpr) + 1.0
-    return np.array([t1, t2, t3, t4, t5, t6])
+    return stepped_theta(np.array([t1, t2, t3, t4, t5, t6]), timestep)
 
 
 def actuator_coefficients(p: ChairParameters) -> dict[str, float]:
@@ -177,12 +231,10 @@ def chair_mjcf(p: ChairParameters = ChairParameters(), name: str = "wheelchair")
     for side, y in (("left", fy), ("right", -fy)):
         casters.append(f"""
       <body name="caster_{side}" pos="{_f(p.caster_x)} {_f(y)} {_f(cz + 0.08)}">
-        <joint name="caster_{side}_swivel" class="swivel"/>
         <geom class="visual" type="cylinder" size="0.012 0.04" pos="0 0 0.04" rgba="0.3 0.3 0.3 1"/>
         <inertial pos="-0.01 0 0" mass="{_f(p.caster_mass * 0.5)}" diaginertia="1e-4 1e-4 1e-4"/>
         <body name="caster_{side}_wheel" pos="{_f(-p.caster_trail)} 0 -0.08">
-          <joint name="caster_{side}_roll" class="roll"/>
-          <geom class="tyre" type="sphere" size="{_f(p.caster_radius)}" mass="{_f(p.caster_mass * 0.5)}"/>
+          <geom class="caster" type="sphere" size="{_f(p.caster_radius)}" mass="{_f(p.caster_mass * 0.5)}"/>
           <geom class="visual" type="cylinder" size="{_f(p.caster_radius)} 0.015" zaxis="0 1 0" rgba="0.15 0.15 0.15 1"/>
         </body>
       </body>""")
@@ -199,7 +251,9 @@ def chair_mjcf(p: ChairParameters = ChairParameters(), name: str = "wheelchair")
   <!-- Generated by twin.chair.chair_mjcf from twin.chair.ChairParameters; constants,
        units and sources in models/README.md. θ implied: twin.chair.theta_of_model. -->
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast"/>
+  <option timestep="{_f(TIMESTEP)}" integrator="Euler">
+    <flag eulerdamp="disable"/>
+  </option>
   <custom>
     <numeric name="wheel_radius" data="{_f(r)}"/>
     <numeric name="track" data="{_f(d)}"/>
@@ -216,19 +270,16 @@ def chair_mjcf(p: ChairParameters = ChairParameters(), name: str = "wheelchair")
         <geom contype="0" conaffinity="0" mass="0" group="3"/>
       </default>
       <default class="tyre">
-        <geom contype="1" conaffinity="1" condim="3" priority="1" solref="0.004 1" rgba="0.1 0.1 0.1 0.0"/>
+        <geom contype="1" conaffinity="1" condim="3" priority="1" solref="0.004 1" solimp="0.99 0.999 0.001" rgba="0.1 0.1 0.1 0.0"/>
+        <default class="caster">
+          <geom condim="1"/>
+        </default>
       </default>
       <default class="footprint">
         <geom type="box" contype="2" conaffinity="2" mass="0" rgba="0.2 0.4 0.8 0.0"/>
       </default>
       <default class="drive">
         <joint type="hinge" axis="0 1 0" armature="{_f(a['armature'])}" damping="{_f(p.wheel_damping)}"/>
-      </default>
-      <default class="swivel">
-        <joint type="hinge" axis="0 0 1" damping="0.02" armature="0.001"/>
-      </default>
-      <default class="roll">
-        <joint type="hinge" axis="0 1 0" damping="0.005" armature="0.0005"/>
       </default>
     </default>
   </default>
@@ -284,10 +335,12 @@ def mass_properties(model, body: str = "chair") -> tuple[MassProperties, float]:
     """Mass properties of the chair subtree of a compiled MuJoCo model at rest.
 
     Returns the :class:`MassProperties` in the chair frame (b along the chair's x axis,
-    Iz about the vertical through G) and the drive wheel's own spin inertia (kg·m²).
+    Iz about the vertical through G, height above the axle) and the drive wheel's own spin
+    inertia (kg·m²). ``body`` may carry a prefix (``"wheelchair/chair"`` in a scene).
     """
     import mujoco
 
+    prefix = body[: -len("chair")] if body.endswith("chair") else ""
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
@@ -303,9 +356,53 @@ def mass_properties(model, body: str = "chair") -> tuple[MassProperties, float]:
         dx, dy = (data.xipos[i] - com)[:2]
         iz += inertia_world[2, 2] + mi * (dx * dx + dy * dy)
     b = float(rot0[:, 0] @ (com - origin))
-    wheel = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "wheel_right")
+    height = float(rot0[:, 2] @ (com - origin))
+    wheel = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, prefix + "wheel_right")
     spin = float(model.body_inertia[wheel][np.argmax(np.abs(_wheel_axis_in_inertial(model, data, wheel)))])
-    return MassProperties(float(mass.sum()), b, float(iz)), spin
+    return MassProperties(float(mass.sum()), b, float(iz), height), spin
+
+
+def parameters_of_model(model, prefix: str = "") -> ChairParameters:
+    """The drive constants a compiled chair MJCF records (its ``custom/numeric`` fields),
+    on :class:`ChairParameters` (the other fields are the defaults; masses come from
+    :func:`mass_properties`)."""
+    import mujoco
+
+    def numeric(n: str) -> np.ndarray:
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + n)
+        if i < 0:
+            raise KeyError(f"custom/numeric {prefix + n}")
+        return model.numeric_data[model.numeric_adr[i]: model.numeric_adr[i] + model.numeric_size[i]]
+
+    ra, ka, kb, ie, be, i_max = (float(v) for v in numeric("motor"))
+    kpt, kpr, kdt = (float(v) for v in numeric("servo")[:3])
+    return ChairParameters(wheel_radius=float(numeric("wheel_radius")[0]),
+                           track=float(numeric("track")[0]), motor_ra=ra, motor_ka=ka,
+                           motor_kb=kb, wheel_inertia=ie, wheel_damping=be, current_limit=i_max,
+                           kpt=kpt, kpr=kpr, kdt=kdt)
+
+
+def theta_of_model(model, prefix: str = "") -> np.ndarray:
+    """θ implied by a compiled model holding a chair from :func:`chair_mjcf` (e.g. inside
+    a scene, ``prefix="wheelchair/"``): its recorded constants, m, b, Iz from its bodies,
+    stepped at the model's own timestep when it uses the explicit Euler step."""
+    import mujoco
+
+    p = parameters_of_model(model, prefix)
+    mp, spin = mass_properties(model, prefix + "chair")
+    explicit = (model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+                and model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+    h = float(model.opt.timestep) if explicit else 0.0
+    return theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin), mp, h)
+
+
+def tip_acceleration(model, prefix: str = "") -> float:
+    """Forward acceleration (m/s²) at which the chair starts to rock back onto its rear
+    anti-tip rollers: the casters unload when m a H > m g b about the drive wheels' contact
+    line, a = g b / H, with H the centre of mass's height above the floor."""
+    mp, _ = mass_properties(model, prefix + "chair")
+    r = parameters_of_model(model, prefix).wheel_radius
+    return GRAVITY * max(mp.b, 0.0) / (mp.height + r)
 
 
 def _wheel_axis_in_inertial(model, data, wheel: int) -> np.ndarray:
@@ -328,7 +425,18 @@ def theta_of_parameters(p: ChairParameters) -> np.ndarray:
 
     model = mujoco.MjModel.from_xml_string(chair_mjcf(p))
     mp, spin = mass_properties(model)
-    return theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin), mp)
+    return theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin), mp,
+                              float(model.opt.timestep))
+
+
+def wheel_step_stability(p: ChairParameters, spin: float, timestep: float = TIMESTEP) -> float:
+    """h·D/I of a drive wheel off the ground: its servo damping D (the actuators' velocity
+    bias on the wheel joint) against its own inertia I (armature + spin). The explicit step
+    is stable below 2; :func:`twin.calibrate.calibrate` keeps it below 1."""
+    a = actuator_coefficients(p)
+    r, d = p.wheel_radius, p.track
+    damping = -(a["u_bias"] * (r / 2) ** 2 + a["w_bias"] * (r / d) ** 2)
+    return timestep * damping / (a["armature"] + spin)
 
 
 def main() -> None:  # pragma: no cover - maintenance entry point

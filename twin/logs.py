@@ -2,11 +2,12 @@
 
 CSV
     Header ``t,u_ref,w_ref,u,w`` (SI units: s, m/s, rad/s) then the ``extra_columns``
-    asked for. ``u`` and ``w`` are what the encoders measured at ``t``; ``u_ref`` and
-    ``w_ref`` are the command applied from ``t`` on (zero-order hold). The extra columns
-    :data:`TRUTH_COLUMNS` are filled from the ground truth passed to :meth:`LogWriter.write`;
-    any other extra column from its ``extra`` mapping; a column without a value is left
-    empty.
+    asked for, then ``encoder_window`` (s, the encoders' differencing window, from each
+    :class:`~twin.observation.Encoders`) unless asked for earlier. ``u`` and ``w`` are what
+    the encoders measured at ``t``; ``u_ref`` and ``w_ref`` are the command applied from
+    ``t`` on (zero-order hold). The extra columns :data:`TRUTH_COLUMNS` are filled from the
+    ground truth passed to :meth:`LogWriter.write`; any other extra column from its
+    ``extra`` mapping; a column without a value is left empty.
 
 MCAP (ROS 2 profile, CDR, message definitions embedded as ``ros2msg`` text, no ROS needed)
     ``/cmd_vel``            ``geometry_msgs/msg/Twist``     the command (linear.x, angular.z)
@@ -18,7 +19,9 @@ MCAP (ROS 2 profile, CDR, message definitions embedded as ``ros2msg`` text, no R
                                                              u, ω), for metrics only
 
 Every message is stamped with the run's time ``t`` (header stamp and MCAP ``log_time``, in
-nanoseconds from ``t = 0``). Files are written all-or-nothing through
+nanoseconds from ``t = 0``). A metadata record ``wheelchair_twin`` holds facts about the
+recording: ``encoder_window`` (s, from the encoders written) and whatever the caller adds
+(``excite``: ``encoder_step``, ``input_delay``). Files are written all-or-nothing through
 :func:`twin.atomic.atomic_write`: an exception inside the ``with`` block leaves no file.
 """
 
@@ -43,6 +46,10 @@ BASE_COLUMNS = ("t", "u_ref", "w_ref", "u", "w")
 #: window, key ``encoder_window`` in seconds); CSV logs carry the same as a column.
 METADATA_NAME = "wheelchair_twin"
 ENCODER_WINDOW_COLUMN = "encoder_window"
+#: metadata key of the dead time (s) between a command's stamp and its effect.
+INPUT_DELAY_KEY = "input_delay"
+#: metadata key of the step (s) at which a simulated chair's wheels move (0: continuous).
+ENCODER_STEP_KEY = "encoder_step"
 TRUTH_COLUMNS = ("truth_x", "truth_y", "truth_psi", "truth_u", "truth_w")
 
 CMD_TOPIC = "/cmd_vel"
@@ -200,6 +207,9 @@ class LogWriter:
                              f"unknown log format {suffix or '(none)'!r}; use .csv or .mcap")
         self.format = suffix[1:]
         self.extra_columns = tuple(extra_columns)
+        if self.format == "csv" and ENCODER_WINDOW_COLUMN not in self.extra_columns:
+            self.extra_columns += (ENCODER_WINDOW_COLUMN,)
+        self._metadata = {k: str(v) for k, v in (metadata or {}).items()}
         dup = set(BASE_COLUMNS) & set(self.extra_columns)
         if dup or len(set(self.extra_columns)) != len(self.extra_columns):
             raise InputError("<argument>", "extra_columns",
@@ -219,8 +229,6 @@ class LogWriter:
 
             fh = self._stack.enter_context(atomic_write(self.path, "wb"))
             self._mcap = Writer(fh)
-            if metadata:
-                self._mcap.add_metadata(METADATA_NAME, {k: str(v) for k, v in metadata.items()})
             self._schemas = {
                 "twist": self._mcap.register_msgdef("geometry_msgs/msg/Twist", TWIST_MSGDEF),
                 "odom": self._mcap.register_msgdef("nav_msgs/msg/Odometry", ODOMETRY_MSGDEF),
@@ -247,6 +255,7 @@ class LogWriter:
         if self._last_t is not None and not t > self._last_t:
             raise ValueError(f"{self.path}: time {t} does not increase (last {self._last_t})")
         self._last_t = t
+        self._metadata.setdefault(ENCODER_WINDOW_COLUMN, repr(float(encoders.window)))
         u, w = float(encoders.u), float(encoders.w)
         x, y, psi = self._odom.update(t, u, w)
         if self.format == "csv":
@@ -254,6 +263,7 @@ class LogWriter:
             if truth is not None:
                 values.update(zip(TRUTH_COLUMNS, (*np.asarray(truth.axle, float)[:3],
                                                   truth.u, truth.w), strict=True))
+            values[ENCODER_WINDOW_COLUMN] = float(encoders.window)
             if extra:
                 values.update(extra)
             row = [repr(v) for v in (t, float(u_ref), float(w_ref), u, w)]
@@ -287,6 +297,8 @@ class LogWriter:
             return
         self._closed = True
         if self.format == "mcap":
+            if self._metadata:
+                self._mcap.add_metadata(METADATA_NAME, self._metadata)
             self._mcap.finish()
         self._stack.close()
 

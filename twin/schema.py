@@ -442,6 +442,10 @@ def load_theta_json(path: str | Path) -> tuple[float, ...]:
         raise InputError(p, "", f"not valid JSON ({exc})") from None
     if not isinstance(doc, dict) or "theta" not in doc:
         raise InputError(p, "theta", f"missing; expected {THETA.allowed()}")
+    if doc.get("ok") is False:  # identify --json of a fit that failed its checks
+        why = "; ".join(str(x) for x in doc.get("problems", [])) or "it says so"
+        raise InputError(p, "ok", f"the identification failed ({why}); a twin calibrated "
+                         "to it would not be the chair: identify again")
     return THETA.check(doc["theta"], p, "theta")
 
 

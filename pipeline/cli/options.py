@@ -106,12 +106,18 @@ def output_folder(flag: str) -> Callable[[str], Path]:
     return parse
 
 
-def input_path(flag: str) -> Callable[[str], Path]:
-    """The ``type=`` of an input file option: it exists, can be read, is not a folder."""
+def input_path(flag: str, *, folders: bool = False) -> Callable[[str], Path]:
+    """The ``type=`` of an input file option: it exists, can be read, is not a folder
+    (``folders``: a readable folder is fine too, e.g. a rosbag2 recording)."""
 
     def parse(text: str) -> Path:
         if not text:
             raise _fail(flag, "", "an empty path")
+        p = Path(text)
+        if folders and p.is_dir():
+            if not os.access(p, os.R_OK | os.X_OK):
+                raise _fail(flag, text, "a folder that cannot be read")
+            return p
         return input_file(text, flag)
 
     parse.__name__ = "file"

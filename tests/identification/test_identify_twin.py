@@ -1,4 +1,5 @@
-"""Identification of the twin itself (issue 3): excite → identify, and calibrate → identify."""
+"""Identification of the twin itself (issue 3, issue 12 item 5): excite → identify, and the
+round trip calibrate → excite → identify lands on the θ that the physics implies."""
 
 import json
 
@@ -6,30 +7,64 @@ import numpy as np
 import pytest
 from wheelchair_twin.identification.api import identify
 from wheelchair_twin.pipeline.cli.main import main
-from wheelchair_twin.twin.chair import ChairParameters, theta_of_parameters
-from wheelchair_twin.twin.dynamics import THETA_125KG
+from wheelchair_twin.twin.dynamics import THETA_55KG, THETA_125KG
+
+
+def assert_reproduces(got: np.ndarray, implied: np.ndarray) -> None:
+    """θ1, θ2, θ4, θ6 within 2 %, θ3, θ5 within ±0.002 of the physics-implied θ."""
+    rel = np.abs(got / implied - 1)
+    assert np.all(rel[[0, 1, 3, 5]] <= 0.02), (got, implied, rel)
+    assert np.all(np.abs(got - implied)[[2, 4]] <= 0.002), (got, implied)
 
 
 def test_excite_log_identifies_the_twins_own_theta(tmp_path, capsys):
     log = tmp_path / "excite.mcap"
     assert main(["excite", "--out", str(log), "--duration", "300", "--seed", "3"]) == 0
-    res = identify([log], "casadi")
-    theta = theta_of_parameters(ChairParameters())
-    rel = np.abs(res.theta / theta - 1)
-    assert np.all(rel[[0, 1, 3, 5]] <= 0.10), (res.theta, theta)
-    assert res.fit_percent["u"] >= 90 and res.fit_percent["w"] >= 90
+    res = identify([log])
+    assert res.ok, res.problems
+    assert res.window == pytest.approx(0.02) and res.encoder_step == pytest.approx(0.002)
+    assert res.delay == 0.0 and res.delay_source == "log"
+    assert_reproduces(res.theta, theta_of_parameters(ChairParameters()))
+    assert res.fit_percent["u"] >= 99 and res.fit_percent["w"] >= 99
 
 
 @pytest.mark.slow
-def test_calibration_round_trip(tmp_path, capsys):
+@pytest.mark.parametrize("name, published", [("55 kg", THETA_55KG), ("125 kg", THETA_125KG)])
+def test_calibration_round_trip(tmp_path, capsys, name, published):
+    """Both published chairs (Martins et al. 2008): calibrate the twin to them, excite it
+    300 s (seed 4), identify: the achieved θ — what the calibrated chair's physics
+    implies, which is not the requested θ where no physical chair has it (θ4, θ6 < 1) —
+    is recovered within 2 % / ±0.002, each identified θ within two 95 % half-widths of it.
+
+    Measured at this commit (seed 4; z = (identified − implied) / 95 % half-width, inside
+    the interval when |z| ≤ 1): 55 kg z = 0.3, 0.3, −0.6, 0.9, 0.0, 0.3, all inside;
+    125 kg z = 0.1, −0.1, −0.9, 1.5, 0.6, −0.7: θ4 is 40 ppm high against an interval of
+    ±26 ppm (the twin's 65536-tick encoders are nearly noise-free), a contact effect of
+    MuJoCo's (a pure semi-implicit-Euler model of the same θ gives 8 ppm, z 0.3; stiffer
+    solimp moves it between 20 and 60 ppm without a trend). The test therefore asks for
+    two half-widths, and the 2 % / ±0.002 of the issue.
+    """
     theta_json = tmp_path / "theta.json"
-    theta_json.write_text(json.dumps({"theta": THETA_125KG.tolist()}))
+    theta_json.write_text(json.dumps({"theta": published.tolist()}))
     chair = tmp_path / "chair.xml"
     assert main(["calibrate", str(theta_json), "--out", str(chair)]) == 0
+    out = capsys.readouterr().out
+    achieved = np.array([float(line.split()[2]) for line in out.splitlines()
+                         if line.startswith("θ")])
+    from wheelchair_twin.twin.calibrate import calibrate
+
+    res_cal = calibrate(published)
+    np.testing.assert_allclose(achieved, res_cal.theta_achieved, atol=6e-5)  # as printed
+    implied = theta_of_parameters(res_cal.parameters)
     log = tmp_path / "cal.csv"
     assert main(["excite", "--chair", str(chair), "--out", str(log), "--seed", "4"]) == 0
     out = tmp_path / "id.json"
     assert main(["identify", str(log), "--json", str(out)]) == 0
-    got = np.array(json.loads(out.read_text())["theta"])
-    rel = np.abs(got / THETA_125KG - 1)
-    assert np.all(rel[[0, 3, 5]] <= 0.05), (got, THETA_125KG)
+    doc = json.loads(out.read_text())
+    got = np.array(doc["theta"])
+    ci = np.array(doc["ci95"])
+    print(f"\n{name}: implied {np.round(implied, 5)}\n   identified {np.round(got, 5)}")
+    assert doc["ok"] and doc["delay"]["source"] == "log"
+    assert_reproduces(got, implied)
+    half = (ci[:, 1] - ci[:, 0]) / 2
+    assert np.all(np.abs(got - implied) <= 2 * half), (got - implied) / half

@@ -5,13 +5,7 @@ import numpy as np
 import pytest
 from wheelchair_twin import models
 from wheelchair_twin.twin.calibrate import calibrate
-from wheelchair_twin.twin.chair import (
-    ChairParameters,
-    chair_mjcf,
-    mass_properties,
-    theta_from_physics,
-    theta_of_parameters,
-)
+from wheelchair_twin.twin.chair import ChairParameters, chair_mjcf, mass_properties, stepped_theta, theta_from_physics, theta_of_model, theta_of_parameters, tip_acceleration
 from wheelchair_twin.twin.dynamics import THETA_55KG, THETA_125KG
 
 
@@ -38,12 +32,69 @@ def test_mass_properties_from_mujoco_match_hand_computation():
     assert 0.0 < mp.b < 0.2 and 5.0 < mp.iz < 40.0
 
 
+def _continuous(p: ChairParameters) -> np.ndarray:
+    mp, spin = mass_properties(mujoco.MjModel.from_xml_string(chair_mjcf(p)))
+    return theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin), mp, 0.0)
+
+
 def test_theta_grows_with_servo_derivative_gain_as_the_formula_says():
     p = ChairParameters()
-    t0 = theta_of_parameters(p)
-    t1 = theta_of_parameters(p.replace(kdt=p.kdt + 10.0))
+    t0 = _continuous(p)
+    t1 = _continuous(p.replace(kdt=p.kdt + 10.0))
     assert t1[0] - t0[0] == pytest.approx(10.0 / p.kpt, rel=1e-9)
     assert t1[1] - t0[1] == pytest.approx(10.0 * p.track / 2 / p.kpr, rel=1e-9)
+
+
+def test_stepped_theta_is_the_sampled_first_order_model():
+    """θ1' = −h θ4 / ln(1 − h θ4/θ1): one explicit step of the model equals its exact
+    zero-order-hold sampling with θ1'; θ3…θ6 are unchanged."""
+    theta = np.array([0.34, 0.02, 0.014, 1.04, 0.011, 1.002])
+    h = 0.002
+    st = stepped_theta(theta, h)
+    np.testing.assert_array_equal(st[2:], theta[2:])
+    for j, k in ((0, 3), (1, 5)):
+        euler = 1.0 - h * theta[k] / theta[j]
+        assert np.exp(-h * st[k] / st[j]) == pytest.approx(euler, rel=1e-12)
+    assert st[1] == pytest.approx(theta[1] - h * theta[5] / 2, rel=2e-3)
+    np.testing.assert_array_equal(stepped_theta(theta, 0.0), theta)
+    assert np.isnan(stepped_theta(np.array([0.3, 0.001, 0, 1, 0, 1]), h)[1])
+
+
+def _step_fit(model, ctrl, channel, n_steps, guess):
+    """(J, k) of J ẏ + k y = ref fitted to the wheel-speed response of a step from rest."""
+    from scipy.optimize import least_squares
+
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    mujoco.mj_step(model, data, 500)
+    jr, jl = (model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]
+              for n in ("wheel_right", "wheel_left"))
+    p = ChairParameters()
+    t, y = [], []
+    data.ctrl[:] = ctrl
+    for k in range(n_steps):
+        vr, vl = data.qvel[jr], data.qvel[jl]
+        y.append(p.wheel_radius * ((vr + vl) / 2 if channel == 0 else (vr - vl) / p.track))
+        t.append(k * model.opt.timestep)
+        mujoco.mj_step(model, data)
+    t, y, ref = np.array(t), np.array(y), ctrl[channel]
+    sol = least_squares(lambda x: y - ref / x[1] * (1 - np.exp(-x[1] * t / x[0])),
+                        [guess, 1.0])
+    return sol.x
+
+
+def test_stepped_twin_responds_with_its_theta():
+    """Step responses of the compiled chair on a floor (within the current limit) have the
+    θ1/θ4 and θ2/θ6 that :func:`theta_of_parameters` implies: the physics is the model."""
+    p = ChairParameters()
+    xml = chair_mjcf(p).replace(
+        "<worldbody>", '<worldbody>\n<geom type="plane" size="0 0 0.05"/>', 1)
+    model = mujoco.MjModel.from_xml_string(xml)
+    theta = theta_of_parameters(p)
+    j, k = _step_fit(model, (0.3, 0.0), 0, 1500, theta[0])
+    assert j == pytest.approx(theta[0], rel=0.002) and k == pytest.approx(theta[3], rel=5e-4)
+    j, k = _step_fit(model, (0.0, 0.1), 1, 200, theta[1])
+    assert j == pytest.approx(theta[1], rel=0.01) and k == pytest.approx(theta[5], rel=5e-4)
 
 
 def test_calibrate_reaches_a_physical_theta():
@@ -65,8 +116,25 @@ def test_calibrate_says_which_theta_no_chair_can_have():
 def test_theta_formula_is_the_model_physics_not_a_tautology():
     # changing only the motor's back-EMF moves θ4 and θ6 and nothing else
     p = ChairParameters()
-    mp, spin = mass_properties(mujoco.MjModel.from_xml_string(chair_mjcf(p)))
-    base = theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin), mp)
-    more = theta_from_physics(p.replace(wheel_inertia=p.wheel_inertia + spin, motor_kb=2.0), mp)
+    base = _continuous(p)
+    more = _continuous(p.replace(motor_kb=2.0))
     changed = np.abs(more - base) > 1e-12
     assert list(changed) == [False, False, False, True, False, True]
+
+
+def test_theta_of_model_reads_a_chair_inside_a_scene():
+    """The θ and the tipping acceleration of the chair inside the twin's scene (prefixed
+    names) are those of its parameters."""
+    from wheelchair_twin.twin.scenario import load
+    from wheelchair_twin.twin.scene import CHAIR_PREFIX
+    from wheelchair_twin.twin.sim import Twin
+
+    tw = Twin(load("open-room"), laser=False)
+    p = ChairParameters(occupant_mass=tw.scenario.occupant_mass)
+    np.testing.assert_allclose(theta_of_model(tw.model, CHAIR_PREFIX),
+                               theta_of_parameters(p), rtol=1e-9)
+    alone = mujoco.MjModel.from_xml_string(chair_mjcf(p))
+    mp, _ = mass_properties(alone)
+    assert tip_acceleration(tw.model, CHAIR_PREFIX) == pytest.approx(
+        9.81 * mp.b / (mp.height + p.wheel_radius), rel=1e-9)
+    assert 0.5 < tip_acceleration(alone) < 3.0

@@ -51,7 +51,8 @@ def test_csv_header_and_values(tmp_path):
     path = tmp_path / "run.csv"
     _write(path, extra_columns=TRUTH_COLUMNS + ("note",))
     rows = list(csv.reader(path.open()))
-    assert rows[0] == ["t", "u_ref", "w_ref", "u", "w", *TRUTH_COLUMNS, "note"]
+    assert rows[0] == ["t", "u_ref", "w_ref", "u", "w", *TRUTH_COLUMNS, "note",
+                       "encoder_window"]
     assert len(rows) == 21
     last = rows[-1]
     assert float(last[0]) == pytest.approx(1.9)
@@ -59,7 +60,20 @@ def test_csv_header_and_values(tmp_path):
     assert [float(v) for v in last[2:5]] == [-0.2, 0.4, 0.1]
     assert float(last[5]) == pytest.approx(2.9)  # truth_x
     assert float(last[7]) == pytest.approx(0.19)  # truth_psi
-    assert last[-1] == ""  # extra column without a value
+    assert last[-2] == ""  # extra column without a value
+    assert float(last[-1]) == 0.01  # the encoders' window, on every row
+
+
+def test_every_log_records_its_encoder_window(tmp_path):
+    """CSV: the encoder_window column; MCAP: metadata record wheelchair_twin (with what the
+    caller adds), both from the encoders written."""
+    _write(tmp_path / "run.mcap", metadata={"input_delay": 0.0})
+    with open(tmp_path / "run.mcap", "rb") as fh:
+        meta = [(r.name, r.metadata) for r in make_reader(fh).iter_metadata()]
+    assert meta == [("wheelchair_twin", {"input_delay": "0.0", "encoder_window": "0.01"})]
+    _write(tmp_path / "run.csv")
+    rows = list(csv.reader((tmp_path / "run.csv").open()))
+    assert rows[0][-1] == "encoder_window" and {r[-1] for r in rows[1:]} == {"0.01"}
 
 
 def test_mcap_topics_types_and_stamps(tmp_path):

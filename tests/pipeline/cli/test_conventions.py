@@ -33,10 +33,7 @@ def test_every_command_takes_quiet(command):
     assert "-q" in sub._option_string_actions and "--quiet" in sub._option_string_actions
 
 
-@pytest.mark.parametrize("command", [
-    c if c != "identify" else pytest.param(c, marks=pytest.mark.xfail(
-        strict=True, reason="identify.py (the identification engineer's) prints '95 %%'; "
-        "the lead applies the one-line fix at merge")) for c in COMMANDS])
+@pytest.mark.parametrize("command", COMMANDS)
 def test_help_reads_as_plain_text(command, capsys):
     assert main([command, "--help"]) == 0
     out = capsys.readouterr().out
