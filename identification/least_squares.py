@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import savgol_filter
 from scipy.stats import t as student_t
+
 from wheelchair_twin.identification.logs import Segment
 from wheelchair_twin.twin.dynamics import regressor
 

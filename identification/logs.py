@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
 from wheelchair_twin.twin.errors import InputError
 
 REQUIRED_COLUMNS = ("t", "u_ref", "w_ref", "u", "w")
@@ -505,7 +506,12 @@ def _bag_metadata(path: Path) -> tuple[float | None, float | None, float | None]
     """(encoder window, input delay, encoder step) from the MCAP metadata record
     ``wheelchair_twin`` of a ``.mcap`` file or of the ``.mcap`` files of a rosbag2 folder
     (``None`` where the bag says nothing: a real chair's rarely does)."""
-    from wheelchair_twin.twin.logs import ENCODER_STEP_KEY, ENCODER_WINDOW_COLUMN, INPUT_DELAY_KEY, METADATA_NAME
+    from wheelchair_twin.twin.logs import (
+        ENCODER_STEP_KEY,
+        ENCODER_WINDOW_COLUMN,
+        INPUT_DELAY_KEY,
+        METADATA_NAME,
+    )
 
     files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
     found: dict[str, float | None] = {ENCODER_WINDOW_COLUMN: None, INPUT_DELAY_KEY: None,

@@ -51,7 +51,14 @@ from scipy.stats import t as student_t
 
 from wheelchair_twin.identification.grid import Grid, build_grid
 from wheelchair_twin.identification.logs import Segment
-from wheelchair_twin.identification.model import D_COL, Shot, predict, predict_jacobian, shoot, step_length
+from wheelchair_twin.identification.model import (
+    D_COL,
+    Shot,
+    predict,
+    predict_jacobian,
+    shoot,
+    step_length,
+)
 
 #: Lower bound on θ1, θ2, θ4, θ6 (the physical bounds θ > 0).
 EPS = 1e-4

@@ -17,6 +17,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+
 from wheelchair_twin.identification.api import IdentificationResult
 from wheelchair_twin.twin.atomic import atomic_write_bytes, atomic_write_text
 

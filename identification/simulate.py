@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 
 import numpy as np
+
 from wheelchair_twin.identification.logs import Segment
 from wheelchair_twin.identification.model import simulate
 

@@ -90,6 +90,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
+
 from wheelchair_twin.twin.dynamics import THETA_55KG
 
 

@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from wheelchair_twin.pipeline.control import AdaptiveController, Gains, Reference
 from wheelchair_twin.pipeline.perception.doorway import DoorParams, Doorway, detect
 from wheelchair_twin.pipeline.perception.features import FeatureParams, Features, extract

@@ -98,6 +98,7 @@ def _compile_all() -> None:
     import math
 
     import numpy as np
+
     from wheelchair_twin.pipeline.perception.doorway import Doorway, detect_all
     from wheelchair_twin.pipeline.perception.features import extract
     from wheelchair_twin.pipeline.slam.ekf import Slam

@@ -23,7 +23,17 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
-from wheelchair_twin.twin.chair import TIMESTEP, ChairParameters, MassProperties, chair_mjcf, mass_properties, stepped_theta, theta_from_physics, theta_of_parameters, wheel_step_stability
+from wheelchair_twin.twin.chair import (
+    TIMESTEP,
+    ChairParameters,
+    MassProperties,
+    chair_mjcf,
+    mass_properties,
+    stepped_theta,
+    theta_from_physics,
+    theta_of_parameters,
+    wheel_step_stability,
+)
 
 #: name → (lower, upper) bounds of the calibrated constants (SI units).
 BOUNDS: dict[str, tuple[float, float]] = {

@@ -41,7 +41,13 @@ from pathlib import Path
 import numpy as np
 
 from wheelchair_twin.twin.chair import theta_of_model, tip_acceleration
-from wheelchair_twin.twin.logs import ENCODER_STEP_KEY, ENCODER_WINDOW_COLUMN, INPUT_DELAY_KEY, TRUTH_COLUMNS, LogWriter
+from wheelchair_twin.twin.logs import (
+    ENCODER_STEP_KEY,
+    ENCODER_WINDOW_COLUMN,
+    INPUT_DELAY_KEY,
+    TRUTH_COLUMNS,
+    LogWriter,
+)
 from wheelchair_twin.twin.scenario import Scenario
 from wheelchair_twin.twin.scene import CHAIR_PREFIX
 from wheelchair_twin.twin.sim import CHUNK_STEPS, CONTROL_PERIOD, Twin

@@ -36,6 +36,7 @@ from pathlib import Path
 from types import TracebackType
 
 import numpy as np
+
 from wheelchair_twin.twin.atomic import atomic_write
 from wheelchair_twin.twin.errors import InputError
 from wheelchair_twin.twin.observation import Encoders, GroundTruth, Scan

@@ -9,6 +9,7 @@ too) and raises :class:`twin.errors.InputError` naming the scenario file and the
 from __future__ import annotations
 
 import numpy as np
+
 from wheelchair_twin.twin.errors import InputError
 from wheelchair_twin.twin.scenario import Scenario
 
@@ -21,6 +22,7 @@ JAMB_TOL = 0.15
 def check_scene(sc: Scenario) -> None:
     """Raise :class:`InputError` if the scene of ``sc`` cannot be run (module doc)."""
     import mujoco
+
     from wheelchair_twin.twin.sim import Twin
 
     tw = Twin(sc, seed=0, laser=False)
@@ -40,6 +42,7 @@ def check_scene(sc: Scenario) -> None:
 def _ray(tw, point: np.ndarray, direction: np.ndarray) -> float:
     """Distance to the first obstacle (laser groups) along ``direction``, inf if none."""
     import mujoco
+
     from wheelchair_twin.twin.sim import LASER_GROUPS
 
     geom = np.zeros(1, np.int32)

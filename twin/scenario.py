@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+
 from wheelchair_twin import models
 from wheelchair_twin.twin.errors import InputError, read_toml
 from wheelchair_twin.twin.schema import (

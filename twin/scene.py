@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 from dm_control import mjcf
+
 from wheelchair_twin.twin.chair import ChairParameters, chair_mjcf
 from wheelchair_twin.twin.errors import InputError
 from wheelchair_twin.twin.scenario import Box, RoomSpec, Scenario

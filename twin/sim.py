@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+
 from wheelchair_twin.twin.errors import InputError
 from wheelchair_twin.twin.observation import Encoders, GroundTruth, Observation, Scan
 from wheelchair_twin.twin.scenario import Scenario

@@ -9,6 +9,7 @@ import time
 
 import mujoco
 import numpy as np
+
 from wheelchair_twin.twin.sim import Twin
 
 

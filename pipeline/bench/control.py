@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from wheelchair_twin.pipeline.control import AdaptiveController, Reference
 from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner
 from wheelchair_twin.twin.observation import Scan

@@ -20,6 +20,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from wheelchair_twin.identification.api import identify_segments
 from wheelchair_twin.identification.simulate import simulated_async_log, simulated_log
 from wheelchair_twin.twin.dynamics import THETA_125KG

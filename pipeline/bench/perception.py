@@ -19,6 +19,7 @@ import math
 import time
 
 import numpy as np
+
 from wheelchair_twin.pipeline.perception.features import FeatureParams, extract
 from wheelchair_twin.twin.observation import Scan
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from wheelchair_twin.pipeline.perception.doorway import Doorway
 from wheelchair_twin.pipeline.perception.features import Features
 from wheelchair_twin.pipeline.slam.ekf import Slam, SlamParams

@@ -13,6 +13,7 @@ import statistics
 import time
 
 import numpy as np
+
 from wheelchair_twin.twin.scenario import load
 from wheelchair_twin.twin.sim import CONTROL_PERIOD, Twin
 from wheelchair_twin.twin.timing import bare_physics_seconds, restore_state, save_state

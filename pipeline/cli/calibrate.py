@@ -7,6 +7,7 @@ import argparse
 import sys
 
 import numpy as np
+
 from wheelchair_twin.pipeline.cli.options import console, input_path, number, output_file
 from wheelchair_twin.twin.schema import OCCUPANT_MASS, load_theta_json
 

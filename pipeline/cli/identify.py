@@ -20,10 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import signal
 import sys
-import threading
 
 from wheelchair_twin.pipeline.cli.options import (
     console,

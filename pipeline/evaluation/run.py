@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
 from wheelchair_twin.pipeline.evaluation.metrics import Metrics, Sample, compute
 from wheelchair_twin.pipeline.loop import DT, DoorCrossing, LoopConfig, Snapshot
 

@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+
 from wheelchair_twin.pipeline.perception.features import FeatureParams
 from wheelchair_twin.twin.errors import InputError
 from wheelchair_twin.twin.observation import Scan

@@ -43,6 +43,7 @@ from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
+
 from wheelchair_twin.pipeline.geometry import distance
 from wheelchair_twin.pipeline.kernels import as_f64, kernel
 from wheelchair_twin.pipeline.perception.features import Features

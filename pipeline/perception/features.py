@@ -56,6 +56,7 @@ from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
+
 from wheelchair_twin.pipeline.geometry import distance, wrap_angle
 from wheelchair_twin.pipeline.kernels import as_f64, kernel
 from wheelchair_twin.twin.observation import Scan

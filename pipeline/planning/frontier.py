@@ -40,6 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from wheelchair_twin.pipeline.planning.trajectory import (
     DesiredState,
     Limits,

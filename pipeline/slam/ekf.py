@@ -79,6 +79,7 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy.stats import chi2
+
 from wheelchair_twin.pipeline.geometry import distance, wrap_angle
 from wheelchair_twin.pipeline.kernels import as_f64, kernel
 from wheelchair_twin.pipeline.perception.doorway import Doorway

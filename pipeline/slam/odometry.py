@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from wheelchair_twin.pipeline.perception.doorway import Doorway
 from wheelchair_twin.pipeline.perception.features import Features
 

@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
 from wheelchair_twin.pipeline.control import Gains, _adaptation_scale
 from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
 from wheelchair_twin.pipeline.loop import LoopConfig

@@ -110,6 +110,7 @@ def error_row(task: RunTask, message: str) -> dict:
 def run_one(task: RunTask) -> dict:
     """Run one task and return its row; never raises (an exception becomes ``error``)."""
     import numpy as np
+
     from wheelchair_twin.pipeline.evaluation.run import run_scenario
 
     row = _base_row(task)

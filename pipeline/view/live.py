@@ -8,6 +8,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from wheelchair_twin.pipeline.view.camera import setup_camera
 from wheelchair_twin.pipeline.view.overlays import (
     OVERLAY_Z,

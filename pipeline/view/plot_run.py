@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+
 from wheelchair_twin.pipeline.evaluation.metrics import align
 
 
@@ -37,6 +38,7 @@ def plot_run(result, path: str | Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     from wheelchair_twin.twin.atomic import atomic_write
 
     fig, ax = plt.subplots(figsize=(8, 8), dpi=110)

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+
 from wheelchair_twin.pipeline.perception.doorway import Doorway
 from wheelchair_twin.pipeline.perception.features import Features
 from wheelchair_twin.pipeline.view.plot_run import ellipse

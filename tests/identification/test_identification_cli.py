@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from test_identification_logs import write_bag
+
 from wheelchair_twin.identification.simulate import simulated_log, write_log
 from wheelchair_twin.pipeline.cli.main import main
 from wheelchair_twin.twin.dynamics import THETA_125KG

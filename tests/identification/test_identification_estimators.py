@@ -10,6 +10,7 @@ import json
 
 import numpy as np
 import pytest
+
 from wheelchair_twin.identification.api import identify, identify_segments
 from wheelchair_twin.identification.logs import Segment
 from wheelchair_twin.identification.model import simulate

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from mcap_ros2.writer import Writer
+
 from wheelchair_twin.identification.logs import (
     read_csv,
     read_log,

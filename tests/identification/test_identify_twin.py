@@ -5,8 +5,10 @@ import json
 
 import numpy as np
 import pytest
+
 from wheelchair_twin.identification.api import identify
 from wheelchair_twin.pipeline.cli.main import main
+from wheelchair_twin.twin.chair import ChairParameters, theta_of_parameters
 from wheelchair_twin.twin.dynamics import THETA_55KG, THETA_125KG
 
 

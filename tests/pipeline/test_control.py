@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from ideal_model import IdealChair, figure_eight
+
 from wheelchair_twin.pipeline.control import (
     AdaptiveController,
     Gains,

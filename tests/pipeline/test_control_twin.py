@@ -8,6 +8,7 @@ twin's physics implies (125 kg occupant).
 import math
 
 import numpy as np
+
 from wheelchair_twin.pipeline.control import AdaptiveController, Gains, Reference
 from wheelchair_twin.twin.chair import ChairParameters, theta_of_parameters
 from wheelchair_twin.twin.scenario import load

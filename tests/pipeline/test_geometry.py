@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from wheelchair_twin.pipeline.geometry import (
     compose,
     inverse,

@@ -60,6 +60,7 @@ def _pipeline_outputs() -> list:
     (one per disposition): every kernel's output, as plain arrays."""
     import numpy as np
     from raycast2d import cast, room, start_pose
+
     from wheelchair_twin.pipeline.perception.doorway import detect_all
     from wheelchair_twin.pipeline.perception.features import extract
     from wheelchair_twin.pipeline.slam.ekf import Slam
@@ -94,6 +95,7 @@ def test_plain_python_kernels_give_the_compiled_results():
     from pathlib import Path
 
     import numpy as np
+
     from wheelchair_twin.pipeline.kernels import JIT
 
     here = Path(__file__).resolve().parent

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+
 from wheelchair_twin.pipeline.cli.main import main
 from wheelchair_twin.pipeline.evaluation.run import run_scenario
 from wheelchair_twin.pipeline.loop import DoorCrossing, LoopConfig

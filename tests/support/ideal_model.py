@@ -9,6 +9,7 @@ one control period (zero-order hold) and the period is integrated with classical
 from __future__ import annotations
 
 import numpy as np
+
 from wheelchair_twin.twin.dynamics import kinematics, velocity_derivatives
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from wheelchair_twin.twin.observation import Scan
 
 HEADING = np.pi / 4  # ±45° off the door

@@ -4,6 +4,7 @@ SLAM; returns the SLAM pose errors and NEES per step (test helper, needs the twi
 from __future__ import annotations
 
 import numpy as np
+
 from wheelchair_twin.pipeline.evaluation.consistency import nees, pose_error
 from wheelchair_twin.pipeline.perception.doorway import detect
 from wheelchair_twin.pipeline.perception.features import extract

@@ -7,6 +7,7 @@ Walls are segments, people circles; beams follow ``twin.observation`` (181 beams
 from __future__ import annotations
 
 import numpy as np
+
 from wheelchair_twin.twin.observation import Scan
 
 

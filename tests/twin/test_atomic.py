@@ -13,6 +13,7 @@ import threading
 from pathlib import Path
 
 import pytest
+
 from wheelchair_twin.twin import atomic, interrupts
 from wheelchair_twin.twin.errors import InputError
 

@@ -3,9 +3,19 @@
 import mujoco
 import numpy as np
 import pytest
+
 from wheelchair_twin import models
 from wheelchair_twin.twin.calibrate import calibrate
-from wheelchair_twin.twin.chair import ChairParameters, chair_mjcf, mass_properties, stepped_theta, theta_from_physics, theta_of_model, theta_of_parameters, tip_acceleration
+from wheelchair_twin.twin.chair import (
+    ChairParameters,
+    chair_mjcf,
+    mass_properties,
+    stepped_theta,
+    theta_from_physics,
+    theta_of_model,
+    theta_of_parameters,
+    tip_acceleration,
+)
 from wheelchair_twin.twin.dynamics import THETA_55KG, THETA_125KG
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+
 from wheelchair_twin.twin.errors import InputError
 from wheelchair_twin.twin.logs import TRUTH_COLUMNS, LogWriter
 from wheelchair_twin.twin.observation import Encoders, GroundTruth, Scan

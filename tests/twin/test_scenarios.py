@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from paths import DATA
+
 from wheelchair_twin.pipeline.cli.main import main
 from wheelchair_twin.twin.scenario import load, preset_names, random_scenario
 from wheelchair_twin.twin.sim import Twin
@@ -88,7 +89,7 @@ def test_malformed_scenario_is_exit_2_naming_file_and_field(tmp_path, capsys, ca
     f = tmp_path / "bad.toml"
     f.write_text(text)
     out = tmp_path / "log.csv"
-    code, err = _cli(capsys, "excite", "--scenario", str(f), "--out", str(out), "--duration", "1")
+    code, err = _cli(capsys, "excite", "--scenario", str(f), "--out", str(out), "--duration", "10")
     assert code == 2
     assert str(f) in err and field in err
     assert "Traceback" not in err

@@ -15,6 +15,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from paths import REPO
+
 from wheelchair_twin.twin import schema
 from wheelchair_twin.twin.errors import InputError
 from wheelchair_twin.twin.scenario import SENSOR, from_dict

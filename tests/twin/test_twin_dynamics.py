@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from wheelchair_twin.twin.chair import ChairParameters, theta_of_parameters
 from wheelchair_twin.twin.dynamics import simulate_velocities
 from wheelchair_twin.twin.observation import GroundTruth

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from wheelchair_twin.twin.scenario import RoomSpec, Scenario, SensorNoise, load
 from wheelchair_twin.twin.sim import Twin
 

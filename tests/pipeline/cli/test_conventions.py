@@ -10,6 +10,7 @@ import sys
 
 import pytest
 from paths import REPO
+
 from wheelchair_twin.pipeline.cli.main import build_parser, main
 
 COMMANDS = sorted(build_parser()._subparsers._group_actions[0].choices)

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 from raycast2d import box, true_ranges
+
 from wheelchair_twin.pipeline.cli.main import main
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 from paths import REPO as ROOT
+
 from wheelchair_twin.pipeline.cli.main import main
 from wheelchair_twin.pipeline.sweeps import runner as sweep
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from paths import LASER as DATA
+
 from wheelchair_twin.pipeline.bench.perception import (
     baseline_segments,
     feature_segments,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from synthetic_scan import room, scan_from
+
 from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, PlannerParams, window_size
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from wheelchair_twin.pipeline.planning.trajectory import Limits, build_trajectory
 
 DT = 0.005

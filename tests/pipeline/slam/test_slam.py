@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from raycast2d import box, cast
+
 from wheelchair_twin.pipeline.evaluation.consistency import fraction_inside, nees, pose_error
 from wheelchair_twin.pipeline.geometry import wrap
 from wheelchair_twin.pipeline.perception.doorway import detect
@@ -164,6 +165,7 @@ def test_command_velocity_follows_the_dynamic_model():
     """The prediction's commands → velocities (θ model, first-order lags solved exactly)
     against the model integrated by scipy: the mean (u, ω) of each 0.1 s period."""
     from scipy.integrate import solve_ivp
+
     from wheelchair_twin.twin.dynamics import THETA_55KG, velocity_derivatives
 
     slam = Slam(SlamParams(odometry="command"))

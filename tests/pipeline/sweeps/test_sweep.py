@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+
 from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
 from wheelchair_twin.pipeline.evaluation.run import run_scenario
 from wheelchair_twin.pipeline.loop import LoopConfig

@@ -11,6 +11,7 @@ import warnings
 import msgpack
 import numpy as np
 import pytest
+
 from wheelchair_twin.pipeline.cli.main import main
 from wheelchair_twin.pipeline.evaluation.run import run_scenario
 from wheelchair_twin.pipeline.view.recorder import Recorder, RecordingWindow
