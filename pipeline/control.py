@@ -49,19 +49,19 @@ constant and K_A = K_Aᵀ > 0::
 so the law θ̂' = K_A⁻¹ Yᵀ P e_T                                                     (E8)
 gives V̇ = −e_Tᵀ Q e_T ≤ 0: e_T, θ̃ bounded, and (Barbalat, ė_T bounded) e_T → 0.
 With θ̂ exact (θ̃ = 0) and no adaptation, V_eT = e_Tᵀ P e_T alone is a Lyapunov function
-with V̇_eT = −e_Tᵀ Q e_T; ``tests/test_control.py`` checks it in the ideal model.
+with V̇_eT = −e_Tᵀ Q e_T; ``tests/pipeline/test_control.py`` checks it in the ideal model.
 
 ν̇ in discrete time. T needs the chair's actual acceleration ν̇ = M(ḧ − N). The loop runs
 at 0.1 s with commands held, so ν̇ is not measured. Two choices (``Gains.accel_source``):
 
-* ``"command"``: ν̇ ≈ ν̇_c = M(v − N), the acceleration the law (E4) asks for.
-  By (E5) ν̇ − ν̇_c = D̂⁻¹ T θ̃, so T (hence Y θ̃ in (E6)) is exact to first order in θ̃
-  and the error is O(|θ̃|²); it has no delay and no differentiated encoder noise.
-* ``"difference"`` (default): a first-order low-pass (time constant ``accel_tau``) of the
-  backward difference (ν_k − ν_{k−1}) / Δt of the measured speeds; half a period late and
-  noisier, but it is what the chair did under the held command, so adaptation also absorbs
-  the sampled-data mismatch. On the figure-eight (ideal model, 0.1 s hold) it reached
-  ~1 cm RMS after one lap where "command" stayed at ~5–10 cm; hence the default.
+* ``"command"`` (the default): ν̇ ≈ ν̇_c = M(v − N), the acceleration the law (E4) asks
+  for. By (E5) ν̇ − ν̇_c = D̂⁻¹ T θ̃, so T (hence Y θ̃ in (E6)) is exact to first order in
+  θ̃ and the error is O(|θ̃|²); it has no delay and no differentiated encoder noise.
+* ``"difference"``: a first-order low-pass (time constant ``accel_tau``) of the backward
+  difference (ν_k − ν_{k−1}) / Δt of the measured speeds: what the chair did under the
+  held command, so adaptation also absorbs the sampled-data mismatch, but half a period
+  late and noisier. With the default gains it tracks the figure-eight worse than
+  ``"command"`` (``tests/pipeline/test_control.py`` compares them).
 
 Projection (paper §II-E 4). D̂⁻¹ in (E4)/(E8) needs θ̂1, θ̂2 away from 0. The paper resets
 θ̂_i to its least plausible value l_i^paper when it falls to l_i^paper − ζ_i. Here
@@ -102,8 +102,8 @@ def _adaptation_scale() -> np.ndarray:
 
     Y = [0; M⁻¹ D̂⁻¹ T] divides the u-row regressor by θ̂1 and the ω-row one by θ̂2, so the
     parameters of row r move at a rate ∝ 1/θ̂_r²; scaling their gains by θ_r² equalises
-    the relative adaptation speed θ̂'_i / θ_i. θ3 (regressor ω², barely excited) gets a
-    tenth of that, which stopped its drift on the figure-eight runs.
+    the relative adaptation speed θ̂'_i / θ_i. θ3 (regressor ω², barely excited on
+    ordinary paths) gets a tenth of that, so that noise does not make it drift.
     """
     t1, t2 = THETA_55KG[0] ** 2, THETA_55KG[1] ** 2
     return np.diag([t1, t2, t1 / 10, t1, t2, t2])
@@ -116,17 +116,16 @@ class Gains:
     Attributes:
         K1: 2×2 diagonal, velocity-error gain (1/s). Default 6·I with K2 = 9·I: the error
             (E5) is critically damped with ω_n = 3 rad/s, about a tenth of the 10 Hz
-            loop's 31 rad/s Nyquist rate. ω_n = 1 rad/s (K1 = 2, K2 = 1) left 0.36 m RMS
-            on a 20 m indoor path on the twin even with θ̂ near θ; ω_n = 3 left 7 cm
-            (fixed θ̂) and 2 cm (adapting), measured in the MuJoCo twin.
+            loop's 31 rad/s Nyquist rate (a slower ω_n lets the sampled-data and model
+            errors pile up along a path).
         K2: 2×2 diagonal, position-error gain (1/s²).
         Q: 4×4 positive definite, of the Lyapunov equation A_Kᵀ P + P A_K = −Q.
         KA1_inv: 6×6 diagonal adaptation gain K_A1⁻¹ of Con = 1 (slow, large errors):
             20 · ``_adaptation_scale()``.
-        KA2_inv: 6×6 diagonal K_A2⁻¹ of Con = 2, ten times KA1_inv. Chosen on the
-            figure-eight of ``tests/test_control.py`` (T = 40…60 s, θ̂0 = θ/1.5): 100…200
-            converge within a lap; 300 and above went unstable at T = 40 s with the 0.1 s
-            sampling (explicit Euler of (E8) on a stiff ω-row).
+        KA2_inv: 6×6 diagonal K_A2⁻¹ of Con = 2 (small errors), ten times KA1_inv:
+            θ̂ converges within a lap of the figure-eight of
+            ``tests/pipeline/test_control.py``; the explicit Euler step of (E8) at the
+            0.1 s period bounds it (much larger gains make the stiff ω-row unstable).
         S_A: radius s_A of the set S_A = {‖e_T‖ ≤ s_A} (m, m/s mixed norm).
         C_V3: threshold on V_eT = e_Tᵀ P e_T of the dead zone Con = 3.
         l: (6,) floor of θ̂ (only θ̂1, θ̂2 are projected; others ignored).
@@ -138,7 +137,8 @@ class Gains:
         du_max, dw_max: limits of the commanded accelerations (m/s², rad/s²); safety clips
             above the comfort targets of ``pipeline.planning.trajectory.Limits``.
         switching: update Con by the switching logic (False: Con stays as set).
-        accel_source: "command" or "difference", how ν̇ in T is obtained (module doc).
+        accel_source: how ν̇ in T is obtained, "command" (default) or "difference"
+            (module doc).
         accel_tau: low-pass time constant of the "difference" estimate (s).
     """
 

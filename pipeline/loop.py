@@ -11,8 +11,7 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             the current trajectory keeps half the chair's width (+ half the margin) from
             every return of the new scan and the door estimate moved less than 5 cm, the
             path is kept — each new spline restarts the adaptation at Con = 1 and changes
-            the curvature, which the chair feels as jerk (measured on 40 random rooms:
-            five of them above 5 m/s³ with every replan taken);
+            the curvature, which the chair feels as jerk;
 ``wait``    the planner reports the doorway blocked (a person in it) or something is
             right in front of the chair: brake, keep replanning; after
             ``backoff_after`` s back off slowly by ``backoff_distance`` (a person may be
@@ -21,7 +20,11 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             give up after ``blocked_timeout`` s. The blockage clock runs on through
             short bursts of tracking: only ``unblocked_after`` s of uninterrupted
             tracking reset it (a chair stuck against a wall alternates track and wait);
-``done``    the trajectory ended behind the doorway and the chair stopped.
+``done``    the trajectory ended behind the doorway and the chair stopped (or the
+            search found no doorway, or the blockage outlasted ``blocked_timeout``).
+
+The phases are :class:`Phase` members: strings with these values, so samples, JSON,
+views and sweep rows read them as before.
 
 :func:`wheelchair_twin.pipeline.evaluation.run.run_scenario` runs it against the twin and
 judges the run.
@@ -30,10 +33,12 @@ judges the run.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
 
 import numpy as np
-from wheelchair_twin.pipeline.control import AdaptiveController, Gains, Reference
+from wheelchair_twin.pipeline.control import AdaptiveController, Gains, J_matrix, Reference
+from wheelchair_twin.pipeline.geometry import points_to_parent, wrap
 from wheelchair_twin.pipeline.perception.doorway import DoorParams, Doorway, detect
 from wheelchair_twin.pipeline.perception.features import FeatureParams, Features, extract
 from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
@@ -44,9 +49,22 @@ from wheelchair_twin.twin.observation import Observation, Scan
 DT = 0.1
 
 
+class Phase(StrEnum):
+    """The loop's phase (module doc); a ``str`` whose value is its lower-case name."""
+
+    SEARCH = "search"
+    TRACK = "track"
+    WAIT = "wait"
+    DONE = "done"
+
+
 @dataclass
 class LoopConfig:
-    """Settings of the whole pipeline (each stage's own dataclass inside)."""
+    """Settings of the whole pipeline (each stage's own dataclass inside).
+
+    The chair's build (control point, width) is not set here: :class:`DoorCrossing`
+    reads it from the chair and leaves the config it is given unchanged.
+    """
 
     gains: Gains = field(default_factory=Gains)
     limits: Limits = field(default_factory=Limits)
@@ -77,7 +95,7 @@ class Snapshot:
     """What the pipeline believes after a step (for views, plots and metrics)."""
 
     t: float
-    phase: str
+    phase: Phase
     pose: np.ndarray | None  # axle (x, y, ψ), global frame
     pose_cov: np.ndarray | None
     door: np.ndarray | None
@@ -93,14 +111,16 @@ class DoorCrossing:
     def __init__(self, chair, config: LoopConfig | None = None) -> None:
         self.chair = chair
         self.config = cfg = config or LoopConfig()
-        cfg.planner.a = chair.control_point
-        cfg.planner.chair_width = chair.width
-        cfg.door = DoorParams(**{**cfg.door.__dict__, "chair_width": chair.width})
-        self.planner = FrontierPlanner(cfg.planner, cfg.limits)
+        # the stages' parameters completed with this chair's build (copies: the caller's
+        # config is left as it was, and may be shared between runs)
+        self.planner_params = replace(cfg.planner, a=chair.control_point,
+                                      chair_width=chair.width)
+        self.door_params = replace(cfg.door, chair_width=chair.width)
+        self.planner = FrontierPlanner(self.planner_params, cfg.limits)
         self.controller = AdaptiveController(cfg.gains, a=chair.control_point)
         self.controller.adapt = cfg.adapt
         self.localizer = self._make_localizer()
-        self.phase = "search"
+        self.phase = Phase.SEARCH
         self.path: Path | None = None
         self.plans: list[Path] = []
         self.features: Features | None = None
@@ -143,7 +163,7 @@ class DoorCrossing:
             np.asarray(self.localizer.pose_cov).copy() if started else None,
             np.asarray(self.localizer.door).copy() if started else None,
             np.asarray(self.localizer.door_cov).copy() if started else None,
-            traj.state(t).h if (traj is not None and self.phase == "track") else None,
+            traj.state(t).h if (traj is not None and self.phase == Phase.TRACK) else None,
             self.controller.mode, self.controller.theta_hat.copy(),
         )
 
@@ -160,7 +180,7 @@ class DoorCrossing:
             uses_commands = cfg.localization == "slam" and cfg.slam_odometry == "command"
             self.localizer.predict(*(self._last_cmd if uses_commands else period_uw), DT)
         feats = extract(scan, cfg.features) if scan is not None else None
-        door = detect(scan, feats, cfg.door) if feats is not None else None
+        door = detect(scan, feats, self.door_params) if feats is not None else None
         self.features, self.doorway = feats, door
         if not self.started:
             if door is None:
@@ -168,10 +188,10 @@ class DoorCrossing:
             self.localizer.start(feats, door)
             self.detected_at = t
             self._door_normal = np.asarray(door.normal, float)
-            self.phase = "track"
+            self.phase = Phase.TRACK
         else:
             self.localizer.update(feats, door)
-        if self.phase == "done":
+        if self.phase == Phase.DONE:
             return self._command(0.0, 0.0)
         pose_h = self.pose_h()
         door_g = np.asarray(self.localizer.door, float)
@@ -187,7 +207,7 @@ class DoorCrossing:
         # new trajectory never starts against the chair's own motion (e.g. backing off)
         at_rest = (abs(enc.u) < 0.03 and abs(enc.w) < 0.05 and abs(self._last_cmd[0]) < 0.02
                    and abs(self._last_cmd[1]) < 0.05)
-        settled = (self.phase == "track" and self.path is not None) or at_rest
+        settled = (self.phase == Phase.TRACK and self.path is not None) or at_rest
         if need_plan and scan is not None and settled and (
                 dist > cfg.stop_replanning_within or self.path is None or self.path.blocked):
             self._plan(scan, pose_h, door_g, normal_g, t)
@@ -201,18 +221,18 @@ class DoorCrossing:
             reason = "obstacle ahead" if obstacle else (
                 self.path.reason if self.path is not None else "stopping")
             return self._wait(t, reason)
-        if self.phase != "track":
+        if self.phase != Phase.TRACK:
             self._tracking_since = t
         if t - self._tracking_since >= cfg.unblocked_after:
             # tracked long enough: the blockage is over (brief bursts of tracking between
             # stops, e.g. nosing into a corner again and again, do not reset the clock)
             self.blocked_since = None
             self._backed = 0.0
-        self.phase = "track"
+        self.phase = Phase.TRACK
         traj = self.path.trajectory
         ref = traj.state(t)
         if traj.done(t) and abs(enc.u) < 0.03 and to_door > 0:
-            self.phase = "done"
+            self.phase = Phase.DONE
             self.result = "crossed"
             return self._command(0.0, 0.0)
         u_ref, w_ref = self.controller.command(t, pose_h, enc.u, enc.w,
@@ -235,12 +255,10 @@ class DoorCrossing:
 
     def _plan(self, scan: Scan, pose_h, door_g, normal_g, t: float) -> None:
         moving = self.path is not None and self.path.trajectory is not None and \
-            not self.path.blocked and self.phase == "track"
+            not self.path.blocked and self.phase == Phase.TRACK
         if moving:
             start = self.path.trajectory.state(t)
         elif self._measured[0] > 0.05:  # after a stop: as the chair moves now
-            from wheelchair_twin.pipeline.control import J_matrix
-
             start = DesiredState(t, pose_h[:2].copy(), J_matrix(pose_h[2], self.chair.control_point)
                                  @ np.array(self._measured), np.zeros(2))
         else:  # at rest (or creeping back): start at rest, along the heading
@@ -268,15 +286,14 @@ class DoorCrossing:
         cfg = self.config
         h = pose_h[:2]
         n = np.asarray(normal_g, float)
-        pts = [door_g + k * n for k in (-0.4, -0.2, 0.0, 0.4, 0.8, cfg.planner.beyond)]
+        beyond = self.planner_params.beyond
+        pts = [door_g + k * n for k in (-0.4, -0.2, 0.0, 0.4, 0.8, beyond)]
         pts = [p for p in pts if (p - h) @ n > 0.15] or [h + 0.3 * n]
         nodes = np.array(pts)
         path = Path(nodes, int(np.argmin(np.hypot(*(nodes - door_g).T))), door_g.copy(), n)
         traj = build_trajectory(np.vstack([h, nodes]), cfg.limits, t0=t, start=start,
                                 heading=pose_h[2], slow_points=door_g[None, :])
-        c, s = math.cos(self.localizer.pose[2]), math.sin(self.localizer.pose[2])
-        scan_pts = self.localizer.pose[:2] + (scan.points() + np.asarray(scan.mount)) @ \
-            np.array([[c, s], [-s, c]])
+        scan_pts = self._scan_global(scan)
         ss = np.linspace(0.0, traj.spline.x[-1], max(10, int(traj.length / 0.05)))
         line = traj.spline(ss)
         if len(scan_pts):
@@ -300,13 +317,15 @@ class DoorCrossing:
         if ts.size == 0:
             return True
         ahead = np.array([traj.state(tt).h for tt in ts])
-        pose = self.localizer.pose
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        pts = pose[:2] + (scan.points() + np.asarray(scan.mount)) @ np.array([[c, s], [-s, c]])
+        pts = self._scan_global(scan)
         if len(pts) == 0:
             return True
         d2 = ((ahead[:, None, :] - pts[None, :, :]) ** 2).sum(-1).min(axis=1)
-        return bool(np.all(d2 >= (self.chair.width / 2 + cfg.planner.margin / 2) ** 2))
+        return bool(np.all(d2 >= (self.chair.width / 2 + self.planner_params.margin / 2) ** 2))
+
+    def _scan_global(self, scan: Scan) -> np.ndarray:
+        """(k, 2) laser returns in the global (SLAM) frame, placed with the pose estimate."""
+        return points_to_parent(self.localizer.pose, scan.points() + np.asarray(scan.mount))
 
     def _path_obstructed(self, scan: Scan, u: float, w: float) -> bool:
         """Is a laser return inside the footprint now or where it will be in ``lookahead``?
@@ -338,18 +357,18 @@ class DoorCrossing:
         return bool(inside.any())
 
     def _search(self) -> tuple[float, float]:
-        self.phase = "search"
+        self.phase = Phase.SEARCH
         self._searched += self.config.search_turn_rate * DT
         if self._searched > 2 * math.pi:
             self.result = "no door"
-            self.phase = "done"
+            self.phase = Phase.DONE
             return self._command(0.0, 0.0)
         return self._command(0.0, self.config.search_turn_rate)
 
     def _wait(self, t: float, reason: str) -> tuple[float, float]:
         """Stop and wait: gently (``stop_decel``) for a blocked doorway, at once for an
         obstacle in the footprint's way."""
-        self.phase = "wait"
+        self.phase = Phase.WAIT
         urgent = reason == "obstacle ahead"
         if urgent:
             self.path = None
@@ -357,7 +376,7 @@ class DoorCrossing:
             self.blocked_since = t
         if t - self.blocked_since > self.config.blocked_timeout:
             self.result = "blocked"
-            self.phase = "done"
+            self.phase = Phase.DONE
         cfg = self.config
         waited = t - self.blocked_since
         du = cfg.stop_decel * DT
@@ -381,7 +400,7 @@ class DoorCrossing:
             return 0.0
         x, y, psi = (float(v) for v in self.localizer.pose)
         dx, dy = (float(v) for v in np.asarray(self.localizer.door) - (x, y))
-        err = math.remainder(math.atan2(dy, dx) - psi, 2 * math.pi)
+        err = wrap(math.atan2(dy, dx) - psi)
         rate = self.config.backoff_turn_rate
         return min(max(err, -rate), rate)
 

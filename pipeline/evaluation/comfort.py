@@ -3,14 +3,14 @@
 Defaults, overridable in a gains file (``[criteria]``):
 
 * ``peak_accel_mps2`` = 1.5 — peak linear (forward) acceleration of the chair. The
-  trajectory is planned at 1.0 m/s² (``pipeline.planning.trajectory.Limits``); powered-wheelchair
-  comfort studies place comfortable starts and stops near 1 m/s², and ISO 7176-6 measures
-  chairs' maximum acceleration; the 0.5 m/s² on top allows for tracking corrections,
-  measured from 10 Hz samples.
-* ``peak_jerk_mps3`` = 5.0 — peak linear jerk. Lift ride quality (ISO 18738-1) treats
-  1.5–2.5 m/s³ as comfortable for standing passengers; a seated, belted occupant tolerates
-  more, and a second difference of 10 Hz samples reads noisier than the filtered signals
-  of that standard.
+  trajectory is planned at 0.8 m/s² (``pipeline.planning.trajectory.Limits``);
+  powered-wheelchair comfort studies place comfortable starts and stops near 1 m/s², and
+  ISO 7176-6 measures chairs' maximum acceleration; the margin on top allows for tracking
+  corrections, measured from 10 Hz samples.
+* ``peak_jerk_mps3`` = 5.0 — peak linear jerk (planned at 1.5 m/s³). Lift ride quality
+  (ISO 18738-1) treats 1.5–2.5 m/s³ as comfortable for standing passengers; a seated,
+  belted occupant tolerates more, and a second difference of 10 Hz samples reads noisier
+  than the filtered signals of that standard.
 * ``min_clearance_m`` = 0.02 — closest approach of the chair's outline to any obstacle;
   below 2 cm a real chair's tolerances (tyre bulge, footrest play) make contact likely.
 * ``max_speed_near_door_mps`` = 0.6 — speed of h within 1 m of the doorway; planned at

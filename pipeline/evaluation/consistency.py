@@ -3,43 +3,21 @@
 The SLAM frame is the chair's (axle-centre) pose at the first door detection, so ground
 truth is aligned at that instant: given the true pose ``T0`` then, a SLAM pose ``p``
 corresponds to the world pose ``T0 ⊕ p``, and a true world pose ``q`` to the SLAM-frame
-pose ``T0⁻¹ ⊕ q``. NEES ``ε = eᵀ P⁻¹ e`` of the pose error ``e`` (3 dof) is χ²(3) for a
-consistent filter; the average over N Monte Carlo runs, times N, is χ²(3N), which gives the
-two-sided bounds of :func:`nees_bounds` (scipy.stats.chi2).
+pose ``T0⁻¹ ⊕ q`` (:mod:`wheelchair_twin.pipeline.geometry`). NEES ``ε = eᵀ P⁻¹ e`` of the
+pose error ``e`` (3 dof) is χ²(3) for a consistent filter; the average over N Monte Carlo
+runs, times N, is χ²(3N), which gives the two-sided bounds of :func:`nees_bounds`
+(scipy.stats.chi2).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import chi2
-
-
-def wrap(a):
-    """Wrap angles to (−π, π]."""
-    return np.pi - np.mod(np.pi - np.asarray(a, float), 2.0 * np.pi)
-
-
-def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pose composition ``a ⊕ b`` (b expressed in a's frame)."""
-    c, s = np.cos(a[2]), np.sin(a[2])
-    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], wrap(a[2] + b[2])])
-
-
-def inverse(a: np.ndarray) -> np.ndarray:
-    """Inverse pose ``a⁻¹``."""
-    c, s = np.cos(a[2]), np.sin(a[2])
-    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2]])
+from wheelchair_twin.pipeline.geometry import compose, inverse, wrap
 
 
 def to_world(T0: np.ndarray, slam_pose: np.ndarray) -> np.ndarray:
     """A SLAM-frame pose in the world, given the true pose ``T0`` at door detection."""
     return compose(T0, slam_pose)
-
-
-def point_to_world(T0: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """A SLAM-frame point (e.g. the door) in the world."""
-    c, s = np.cos(T0[2]), np.sin(T0[2])
-    return np.array([T0[0] + c * p[0] - s * p[1], T0[1] + s * p[0] + c * p[1]])
 
 
 def pose_error(T0: np.ndarray, true_pose: np.ndarray, slam_pose: np.ndarray) -> np.ndarray:
@@ -58,6 +36,8 @@ def nees(err: np.ndarray, cov: np.ndarray) -> float:
 
 def nees_bounds(dof: int = 3, runs: int = 1, p: float = 0.95) -> tuple[float, float]:
     """Two-sided ``p`` bounds of the NEES averaged over ``runs`` Monte Carlo runs."""
+    from scipy.stats import chi2  # scipy.stats takes a while to import; only needed here
+
     lo, hi = chi2.ppf([(1 - p) / 2, (1 + p) / 2], dof * runs)
     return float(lo / runs), float(hi / runs)
 

@@ -1,4 +1,4 @@
-"""Metrics of a closed-loop run, from ground truth (paper §III; issue 5 item 3).
+"""Metrics of a closed-loop run, from ground truth (paper §III).
 
 This is the one place in ``pipeline/`` that reads the twin's ground truth — after the
 run, to judge it. Nothing here feeds back into the pipeline.
@@ -10,6 +10,7 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from wheelchair_twin.pipeline.evaluation.consistency import nees, pose_error
 
 
 @dataclass
@@ -71,13 +72,6 @@ def footprint_corners(axle: np.ndarray, rear: float, front: float, width: float)
     return np.array([x, y]) + local @ np.array([[c, s], [-s, c]])
 
 
-def align(est: np.ndarray, frame: np.ndarray) -> np.ndarray:
-    """A global-frame pose ``est`` in the world, the global frame being ``frame`` (world)."""
-    c, s = math.cos(frame[2]), math.sin(frame[2])
-    return np.array([frame[0] + c * est[0] - s * est[1], frame[1] + s * est[0] + c * est[1],
-                     math.remainder(frame[2] + est[2], 2 * math.pi)])
-
-
 def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.ndarray,
             frame: np.ndarray | None, dt: float = 0.1, beyond_limit: float = 1.5) -> Metrics:
     """Judge a run. ``door`` is the scenario's true door (metrics only), ``chair`` the
@@ -112,21 +106,17 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
     track = [np.hypot(*(s.h_d - _h(s.est_axle, chair.control_point)))
              for s in samples if s.h_d is not None and s.est_axle is not None]
     err_at_door = head_at_door = math.nan
-    nees = []
+    nees_values = []
     if frame is not None:
         for s in samples:
             if s.est_axle is None:
                 continue
-            world = align(s.est_axle, frame)
-            e = np.array([*(s.axle[:2] - world[:2]), math.remainder(s.axle[2] - world[2],
-                                                                     2 * math.pi)])
-            if s.est_cov is not None and np.all(np.isfinite(s.est_cov)):
-                # covariance in the global frame → world: rotate the position block
-                c, sn = math.cos(frame[2]), math.sin(frame[2])
-                R = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]])
-                P = R @ s.est_cov @ R.T
-                if np.linalg.det(P) > 0:
-                    nees.append(float(e @ np.linalg.solve(P, e)))
+            # the error in the SLAM frame: its length, its heading and its NEES are those
+            # of the world frame (a rotation of e and P changes none of them)
+            e = pose_error(frame, s.axle, s.est_axle)
+            cov = s.est_cov
+            if cov is not None and np.all(np.isfinite(cov)) and np.linalg.det(cov) > 0:
+                nees_values.append(nees(e, cov))
             if door is not None and math.isnan(err_at_door):
                 if (s.h - door.jambs[0]) @ door.normal >= 0.0:
                     err_at_door = float(np.hypot(*e[:2]))
@@ -140,7 +130,8 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
         peak_speed_near_door_mps=float(max(near, default=0.0)),
         theta_hat=[float(v) for v in theta_hat],
         slam_error_at_door_m=err_at_door, slam_heading_error_at_door_deg=head_at_door,
-        nees_mean=float(np.mean(nees)) if nees else math.nan, contacts=contacts,
+        nees_mean=float(np.mean(nees_values)) if nees_values else math.nan,
+        contacts=contacts,
     )
 
 

@@ -33,12 +33,12 @@ Derivatives (chain rule, with ṡ = σ̇ / |p'|, since σ̇ = |p'| ṡ and hence
     ḣ_d = p' ṡ,     ḧ_d = p'' ṡ² + p' s̈,     s̈ = (σ̈ − (p'·p'')/|p'| ṡ²) / |p'|
 
 Comfort defaults (``Limits``). Planned at 0.8 m/s² and 1.5 m/s³, below the comfort limits
-that runs are judged by (``pipeline.evaluation.comfort``: 1.5 m/s², 5 m/s³), which leaves room for
-the controller's corrections (with 1.0 m/s² and 2 m/s³ planned, 1 of 200 random rooms
-peaked at 5.2 m/s³). Values commonly used for powered-wheelchair ride comfort: peak
+that runs are judged by (``pipeline.evaluation.comfort``: 1.5 m/s², 5 m/s³), which leaves
+room for the controller's corrections (the random-room tests of ``tests/pipeline/test_loop.py``
+check the judged peaks). Values commonly used for powered-wheelchair ride comfort: peak
 linear acceleration ≈ 1.0 m/s² and jerk ≈ 2 m/s³ (passenger-comfort literature, e.g. ISO
-2631-1 discusses
-acceleration exposure; wheelchair studies put comfortable starts/stops below ~1 m/s²);
+2631-1 discusses acceleration exposure; wheelchair studies put comfortable starts/stops
+below ~1 m/s²);
 speed near a door 0.4–0.5 m/s; indoor cruise 0.8 m/s, below the 6 km/h (1.67 m/s) of an
 EN 12184 class A/B indoor chair. They are defaults to be overridden from a gains file,
 not sourced standards values.

@@ -125,10 +125,7 @@ def run_one(task: RunTask) -> dict:
             raise RuntimeError(f"fault injected for seed {task.seed} (test hook)")
         if task.fault == "crash":
             os._exit(77)
-        # each run gets its own copy of the config (the pipeline writes into it)
-        import copy
-
-        result = run_scenario(sc, seed=task.seed, config=copy.deepcopy(task.config))
+        result = run_scenario(sc, seed=task.seed, config=task.config)
     except Exception as exc:  # noqa: BLE001 - every failure must become a row
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" (at {tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno})" if tb else ""

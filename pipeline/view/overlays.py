@@ -12,6 +12,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from wheelchair_twin.pipeline.geometry import compose, points_to_parent
 
 with warnings.catch_warnings():  # meshcat imports zmq.eventloop.ioloop (deprecated)
     warnings.simplefilter("ignore", DeprecationWarning)
@@ -88,12 +89,6 @@ def quat_matrix(pose7: np.ndarray) -> np.ndarray:
     return out
 
 
-def _to_world(frame: np.ndarray, pts) -> np.ndarray:
-    c, s = math.cos(frame[2]), math.sin(frame[2])
-    pts = np.asarray(pts, float).reshape(-1, 2)
-    return frame[:2] + pts @ np.array([[c, s], [-s, c]])
-
-
 _CIRCLE = np.linspace(0, 2 * np.pi, 24, endpoint=False)
 _CIRCLE_IDX = np.stack((np.arange(24), np.roll(np.arange(24), -1)), axis=1).ravel()
 
@@ -141,11 +136,11 @@ def slam_world(raw: dict, frame: np.ndarray) -> dict:
     """The SLAM map in the world: walls, corners, door, 2-σ ellipses (segments), pose."""
     c, s = math.cos(frame[2]), math.sin(frame[2])
     R = np.array([[c, -s], [s, c]])
-    walls = _to_world(frame, raw["segments"].reshape(-1, 2)).reshape(-1, 2, 2)
-    corners = _to_world(frame, raw["corners"])
-    door = _to_world(frame, raw["door"])[0]
+    walls = points_to_parent(frame, raw["segments"].reshape(-1, 2)).reshape(-1, 2, 2)
+    corners = points_to_parent(frame, raw["corners"])
+    door = points_to_parent(frame, raw["door"])[0]
     pose_g = raw["pose"]
-    pose_w = _to_world(frame, pose_g[:2])[0]
+    pose_w = points_to_parent(frame, pose_g[:2])[0]
     means = [door[None], pose_w[None]]
     covs = [raw["door_cov"][None], raw["pose_cov"][None, :2, :2]]
     if len(raw["corner_covs"]) == len(corners) and len(corners):
@@ -172,7 +167,7 @@ def capture(twin, pipe, sample, scene, frame: np.ndarray | None) -> StepState:
     est = slam = plan = None
     if frame is not None and pipe.started:
         slam = slam_raw(pipe.localizer)
-        est = _to_world(frame, slam["pose"][:2])[0]
+        est = points_to_parent(frame, slam["pose"][:2])[0]
         plan = pipe.path
     return StepState(sample.t, poses, poses[scene.chair_index], laser, segs, corners,
                      np.asarray(sample.axle[:2], float).copy(), est, slam, plan)
@@ -182,11 +177,11 @@ def plan_arrays(plan, frame) -> tuple[np.ndarray, np.ndarray]:
     """World nodes and sampled spline of a plan (empty arrays when there is none)."""
     if plan is None or frame is None:
         return np.zeros((0, 2)), np.zeros((0, 2))
-    nodes = _to_world(frame, plan.nodes) if len(plan.nodes) else np.zeros((0, 2))
+    nodes = points_to_parent(frame, plan.nodes) if len(plan.nodes) else np.zeros((0, 2))
     spline = np.zeros((0, 2))
     if plan.trajectory is not None:
         sp = plan.trajectory.spline
-        spline = _to_world(frame, sp(np.linspace(0, sp.x[-1], 100)))
+        spline = points_to_parent(frame, sp(np.linspace(0, sp.x[-1], 100)))
     return nodes, spline
 
 
@@ -281,8 +276,7 @@ class Framing:
 
 def pose_world(raw: dict, frame: np.ndarray) -> np.ndarray:
     """The SLAM's pose estimate (x, y, ψ) in the world."""
-    p = raw["pose"]
-    return np.array([*_to_world(frame, p[:2])[0], frame[2] + p[2]])
+    return compose(frame, raw["pose"])
 
 
 def planar(pose: np.ndarray, z: float) -> np.ndarray:

@@ -14,13 +14,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from wheelchair_twin.pipeline.evaluation.metrics import align
-
-
-def _to_world(frame: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    c, s = math.cos(frame[2]), math.sin(frame[2])
-    pts = np.asarray(pts, float).reshape(-1, 2)
-    return frame[:2] + pts @ np.array([[c, s], [-s, c]])
+from wheelchair_twin.pipeline.geometry import points_to_parent
 
 
 def ellipse(mean: np.ndarray, cov: np.ndarray, k: float = 2.0, n: int = 60) -> np.ndarray:
@@ -47,8 +41,8 @@ def plot_run(result, path: str | Path) -> Path:
     frame = result.frame
     pipe = result.pipeline
     if frame is not None:
-        est = np.array([align(s.est_axle, frame)[:2] for s in result.samples
-                        if s.est_axle is not None])
+        est = points_to_parent(frame, [s.est_axle[:2] for s in result.samples
+                                if s.est_axle is not None])
         if len(est):
             ax.plot(est[:, 0], est[:, 1], "--", color="tab:red", lw=1.5,
                     label="estimated path", zorder=5)
@@ -56,12 +50,12 @@ def plot_run(result, path: str | Path) -> Path:
             last = i == len(pipe.plans) - 1
             if plan.trajectory is not None and (last or i % 5 == 0):
                 ss = np.linspace(0, plan.trajectory.spline.x[-1], 200)
-                spl = _to_world(frame, plan.trajectory.spline(ss))
+                spl = points_to_parent(frame, plan.trajectory.spline(ss))
                 ax.plot(spl[:, 0], spl[:, 1], color="tab:blue", lw=1.8 if last else 0.5,
                         alpha=1.0 if last else 0.35, zorder=3,
                         label="planned spline" if last else None)
             if last and len(plan.nodes):
-                nodes = _to_world(frame, plan.nodes)
+                nodes = points_to_parent(frame, plan.nodes)
                 ax.plot(nodes[:, 0], nodes[:, 1], "o", ms=3, color="tab:blue",
                         label="planner nodes", zorder=3)
         loc = pipe.localizer
@@ -70,19 +64,19 @@ def plot_run(result, path: str | Path) -> Path:
             pieces = [np.asarray(g, float).reshape(-1, 2, 2) for g in segs if len(g)]
             flat = np.concatenate(pieces) if pieces else np.zeros((0, 2, 2))
             for k, seg in enumerate(flat):
-                w = _to_world(frame, seg)
+                w = points_to_parent(frame, seg)
                 ax.plot(w[:, 0], w[:, 1], color="k", lw=2, zorder=6,
                         label="SLAM walls (secondary map)" if k == 0 else None)
                 ax.plot(w[:, 0], w[:, 1], "x", color="k", ms=6, zorder=6)
         corners = getattr(loc, "corners", None)
         if corners is not None and len(corners):
-            cw = _to_world(frame, np.asarray(corners, float).reshape(-1, 2))
+            cw = points_to_parent(frame, np.asarray(corners, float).reshape(-1, 2))
             ax.plot(cw[:, 0], cw[:, 1], "o", mfc="none", mec="k", ms=8, zorder=6,
                     label="SLAM corners")
         door = np.asarray(loc.door, float)
         c, s = math.cos(frame[2]), math.sin(frame[2])
         R = np.array([[c, -s], [s, c]])
-        dw = _to_world(frame, door)[0]
+        dw = points_to_parent(frame, door)[0]
         ell = ellipse(dw, R @ np.asarray(loc.door_cov, float) @ R.T)
         ax.plot(ell[:, 0], ell[:, 1], color="tab:purple", lw=1.5, zorder=7)
         ax.plot(*dw, "*", color="tab:purple", ms=12, zorder=7,

@@ -91,6 +91,24 @@ def test_adaptive_beats_fixed_on_figure_eight():
     np.testing.assert_array_equal(th_f[-1], THETA_125KG / 1.5)
 
 
+def test_accel_from_the_command_tracks_better_than_from_differences():
+    """The default ``accel_source="command"`` (module doc, "ν̇ in discrete time"): with
+    the default gains it tracks the figure-eight's second lap more closely than ν̇ from
+    the low-passed differences of the measured speeds."""
+
+    def lap2_rms(source: str) -> float:
+        g = Gains(theta0=THETA_125KG / 1.5, accel_source=source)
+        c = AdaptiveController(g)
+        h0, dh0, _ = figure_eight(0.0, 50.0)
+        chair = IdealChair(THETA_125KG, state=[*h0, np.arctan2(dh0[1], dh0[0]), 0, 0])
+        e, _, _ = _track(c, chair, lambda t: Reference(*figure_eight(t, 50.0)), 1000)
+        return float(np.sqrt(np.mean(e[500:] ** 2)))
+
+    assert Gains().accel_source == "command"
+    command, difference = lap2_rms("command"), lap2_rms("difference")
+    assert command < 0.8 * difference, (command, difference)
+
+
 def _two_trajectories(g: Gains, steps=600):
     c = AdaptiveController(g)
     chair = IdealChair(THETA_125KG, state=[0, 0, 0, 0, 0])

@@ -1,5 +1,7 @@
 """The closed loop against the twin (issue 5): crossing, blocking, never reading truth."""
 
+import copy
+import dataclasses
 import json
 import math
 
@@ -7,7 +9,7 @@ import numpy as np
 import pytest
 from wheelchair_twin.pipeline.cli.main import main
 from wheelchair_twin.pipeline.evaluation.run import run_scenario
-from wheelchair_twin.pipeline.loop import DoorCrossing, LoopConfig
+from wheelchair_twin.pipeline.loop import DoorCrossing, LoopConfig, Phase
 from wheelchair_twin.twin.scenario import PersonPath, load
 from wheelchair_twin.twin.sim import Twin
 
@@ -81,6 +83,51 @@ def test_run_cli_bad_gains_file(tmp_path, capsys):
     assert code == 2 and str(g) in err and "gains.mine.K1" in err
 
 
+def _same(a, b) -> bool:
+    """Deep equality of configs: dataclasses field by field, arrays element by element."""
+    if dataclasses.is_dataclass(a):
+        return type(a) is type(b) and all(
+            _same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and np.array_equal(a, b)
+    return a == b
+
+
+def test_the_loop_leaves_its_config_as_given():
+    """The chair's build reaches the planner and the doorway detector through the loop's
+    own copies; the caller's config (shared by a sweep's runs) is not written to."""
+    cfg = LoopConfig()
+    cfg.planner.chair_width, cfg.door = 0.5, dataclasses.replace(cfg.door, chair_width=0.5)
+    before = copy.deepcopy(cfg)
+    tw = Twin(load("door-left"), seed=0)
+    pipe = DoorCrossing(tw.chair, cfg)
+    obs = tw.reset()
+    for _ in range(30):
+        obs = tw.step(*pipe.step(obs))
+    assert _same(cfg, before)
+    assert pipe.planner.params.chair_width == tw.chair.width != 0.5
+    assert pipe.planner.params.a == tw.chair.control_point
+    assert pipe.door_params.chair_width == tw.chair.width
+
+
+def test_phases_read_as_strings():
+    r = run_scenario(load("door-left"), seed=3)
+    phases = [s.phase for s in r.samples]
+    assert phases[-1] == "done" and "track" in phases
+    assert all(isinstance(p, Phase) for p in phases)
+    assert {str(p) for p in phases} <= {"search", "track", "wait", "done"}
+    assert json.dumps([Phase.WAIT, f"{Phase.TRACK}"]) == '["wait", "track"]'
+
+
+def test_a_shared_config_gives_the_runs_of_fresh_ones():
+    shared = LoopConfig()
+    a = [run_scenario(load("door-left"), seed=s, config=shared).metrics.to_dict()
+         for s in (3, 4)]
+    b = [run_scenario(load("door-left"), seed=s, config=LoopConfig()).metrics.to_dict()
+         for s in (3, 4)]
+    assert a == b
+
+
 def test_same_seed_same_run():
     a = run_scenario(load("door-left"), seed=3).metrics.to_dict()
     b = run_scenario(load("door-left"), seed=3).metrics.to_dict()
@@ -94,30 +141,38 @@ def test_presets_cross_for_20_seeds(preset):
         _check_crossed(run_scenario(load(preset), seed=seed).metrics)
 
 
-def _random_rooms(n: int = 200):
+#: random rooms that the loop, the planner and the controller were tuned on (their seeds)
+TUNED_SEEDS = range(0, 200)
+#: random rooms held out of the tuning: the crossing tests below run on these
+HELD_OUT_SEEDS = range(1000, 1200)
+
+
+def _random_rooms(seeds: range):
     """(seed, metrics) of the issue's randomized rooms: door 0.8–1.1 m, all dispositions,
     start 2–6 m away, heading ±45°, a person in a third of them."""
     from wheelchair_twin.twin.scenario import random_scenario
 
-    for seed in range(n):
+    for seed in seeds:
         sc = random_scenario(seed, person_probability=1 / 3)
         yield seed, run_scenario(sc, seed=seed).metrics
 
 
 @pytest.fixture(scope="module")
 def random_rooms():
-    return list(_random_rooms())
+    """The 200 held-out rooms (seeds 1000–1199; the tuning used seeds 0–199)."""
+    assert not set(HELD_OUT_SEEDS) & set(TUNED_SEEDS)
+    return list(_random_rooms(HELD_OUT_SEEDS))
 
 
 @pytest.mark.slow
-def test_200_random_rooms_cross_without_collision(random_rooms):
+def test_200_held_out_random_rooms_cross_without_collision(random_rooms):
     failures = [(seed, m.result) for seed, m in random_rooms if not m.crossed]
     assert not [seed for seed, m in random_rooms if m.collision]
     assert len(random_rooms) - len(failures) >= 196, failures
 
 
 @pytest.mark.slow
-def test_200_random_rooms_within_comfort_limits(random_rooms):
+def test_200_held_out_random_rooms_within_comfort_limits(random_rooms):
     from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
 
     limits = ComfortLimits()
@@ -167,10 +222,10 @@ waypoints = [[3.5, 6.2, 0.0], [2.0, 5.3, 3.0], [2.0, 5.3, 13.0], [0.5, 6.5, 17.0
 
 
 def test_chair_nosed_into_the_side_wall_backs_off_and_crosses():
-    """Random room 195: a 0.81 m door abutting the side wall. The chair noses into the
-    wall next to the door and alternates between tracking and braking; the blockage clock
-    runs on through those bursts, so it backs off, turning towards the door, and crosses
-    (before: a 90 s timeout)."""
+    """Random room 195 (of the tuning set): a 0.81 m door abutting the side wall. The
+    chair noses into the wall next to the door and alternates between tracking and
+    braking; the blockage clock runs on through those bursts, so it backs off, turning
+    towards the door, and crosses (before: a 90 s timeout)."""
     from wheelchair_twin.twin.scenario import random_scenario
 
     r = run_scenario(random_scenario(195, person_probability=1 / 3), seed=195)
