@@ -15,11 +15,17 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
 ``wait``    the planner reports the doorway blocked (a person in it) or something is
             right in front of the chair: brake, keep replanning; after
             ``backoff_after`` s back off slowly by ``backoff_distance`` (a person may be
-            waiting for the chair to make room, or the chair has nosed into a corner),
-            turning towards the doorway as it goes;
-            give up after ``blocked_timeout`` s. The blockage clock runs on through
-            short bursts of tracking: only ``unblocked_after`` s of uninterrupted
-            tracking reset it (a chair stuck against a wall alternates track and wait);
+            waiting for the chair to make room, or the chair has nosed into a wall or a
+            jamb). A back-off, once begun, runs to its end (or for at most twice its
+            nominal time, should the chair not get back); it turns the chair towards
+            the doorway's axis (the line through the doorway along its normal), so that
+            it sets off again lined up with the doorway, and it turns only when the
+            footprint check finds the turning footprint free — otherwise it backs
+            straight, never swinging the chair's front or rear into what the laser sees
+            (inside a doorway: the jambs). Give up after ``blocked_timeout`` s. The
+            blockage clock runs on through short bursts of tracking: only
+            ``unblocked_after`` s of uninterrupted tracking reset it (a chair stuck
+            against a wall alternates track and wait);
 ``done``    the trajectory ended behind the doorway and the chair stopped (or the
             search found no doorway, or the blockage outlasted ``blocked_timeout``).
 
@@ -85,6 +91,7 @@ class LoopConfig:
     backoff_distance: float = 0.4  # m it backs off (once per blockage)
     backoff_speed: float = 0.12  # m/s
     backoff_turn_rate: float = 0.3  # rad/s at most, turning towards the door while backing
+    backoff_aim: float = 1.0  # m: the back-off faces the doorway's axis this far ahead
     unblocked_after: float = 1.0  # s of uninterrupted tracking that end a blockage
     keep_clear_paths: bool = True  # at a node, keep the current path if still free
     door_moved_tol: float = 0.05  # m: a door estimate moved more than this forces a replan
@@ -135,6 +142,7 @@ class DoorCrossing:
         self._planned_door: np.ndarray | None = None
         self._kept = 0
         self._backed = 0.0
+        self._backoff_since: float | None = None  # start of the back-off under way
         self._tracking_since = 0.0
 
     def _make_localizer(self):
@@ -199,6 +207,8 @@ class DoorCrossing:
         to_door = float((pose_h[:2] - door_g) @ normal_g)  # < 0 before the door line
         dist = float(np.hypot(*(pose_h[:2] - door_g)))
 
+        if self._backoff_since is not None:  # a back-off runs to its end (module doc)
+            return self._wait(t, "backing off", scan)
         obstacle = scan is not None and self._path_obstructed(scan, enc.u, enc.w)
         need_plan = self.path is None or self.path.blocked or self.path.trajectory is None
         if not need_plan and dist > cfg.stop_replanning_within and to_door < 0:
@@ -220,7 +230,7 @@ class DoorCrossing:
         if obstacle or self.path is None or self.path.blocked:
             reason = "obstacle ahead" if obstacle else (
                 self.path.reason if self.path is not None else "stopping")
-            return self._wait(t, reason)
+            return self._wait(t, reason, scan)
         if self.phase != Phase.TRACK:
             self._tracking_since = t
         if t - self._tracking_since >= cfg.unblocked_after:
@@ -365,9 +375,9 @@ class DoorCrossing:
             return self._command(0.0, 0.0)
         return self._command(0.0, self.config.search_turn_rate)
 
-    def _wait(self, t: float, reason: str) -> tuple[float, float]:
+    def _wait(self, t: float, reason: str, scan: Scan | None) -> tuple[float, float]:
         """Stop and wait: gently (``stop_decel``) for a blocked doorway, at once for an
-        obstacle in the footprint's way."""
+        obstacle in the footprint's way; back off after ``backoff_after`` s (module doc)."""
         self.phase = Phase.WAIT
         urgent = reason == "obstacle ahead"
         if urgent:
@@ -381,10 +391,18 @@ class DoorCrossing:
         waited = t - self.blocked_since
         du = cfg.stop_decel * DT
         u_last, w_last = self._last_cmd
-        if waited > cfg.backoff_after and self._backed < cfg.backoff_distance:
+        if self._backoff_since is None and waited > cfg.backoff_after and \
+                self._backed < cfg.backoff_distance:
             # make room: someone may be waiting for the chair as it waits for them
-            self._backed += abs(self._measured[0]) * DT
-            return self._command(max(-cfg.backoff_speed, u_last - du), self._backoff_turn())
+            self._backoff_since = t
+        if self._backoff_since is not None:
+            longest = 2.0 * cfg.backoff_distance / cfg.backoff_speed
+            if self._backed < cfg.backoff_distance and t - self._backoff_since < longest:
+                self._backed += abs(self._measured[0]) * DT
+                u = max(-cfg.backoff_speed, u_last - du)
+                return self._command(u, self._backoff_turn(scan, u))
+            self._backoff_since = None  # backed off: come to rest (below), then replan
+            self._backed = max(self._backed, cfg.backoff_distance)
         if urgent:
             return self._command(0.0, 0.0)
         if u_last < 0.0:  # ending a back-off: ease out of it
@@ -393,16 +411,28 @@ class DoorCrossing:
         w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
         return self._command(u, w)
 
-    def _backoff_turn(self) -> float:
-        """Yaw rate while backing off: turn towards the doorway (SLAM estimate), so that a
-        chair that nosed into a wall next to the door faces it when it sets off again."""
+    def _backoff_turn(self, scan: Scan | None, u: float) -> float:
+        """Yaw rate while backing off at ``u``: towards the doorway's axis.
+
+        The aim is the point of the axis (SLAM estimates of the doorway and its normal)
+        ``backoff_aim`` ahead of the axle's foot on it; turning to face it lines the
+        chair up with the doorway — far before the doorway that is facing the doorway,
+        inside it, keeping straight. The turn is taken only if the footprint, moved
+        along (u, ω) for ``lookahead`` s, stays free of the scan's returns; else 0.
+        """
         if not self.started:
             return 0.0
         x, y, psi = (float(v) for v in self.localizer.pose)
-        dx, dy = (float(v) for v in np.asarray(self.localizer.door) - (x, y))
-        err = wrap(math.atan2(dy, dx) - psi)
+        door = np.asarray(self.localizer.door, float)
+        n = self._door_normal
+        along = float((np.array([x, y]) - door) @ n)
+        aim = door + (along + self.config.backoff_aim) * n
+        err = wrap(math.atan2(aim[1] - y, aim[0] - x) - psi)
         rate = self.config.backoff_turn_rate
-        return min(max(err, -rate), rate)
+        w = min(max(err, -rate), rate)
+        if w != 0.0 and scan is not None and self._path_obstructed(scan, u, w):
+            return 0.0
+        return w
 
     def _command(self, u_ref: float, w_ref: float) -> tuple[float, float]:
         self._last_cmd = (float(u_ref), float(w_ref))
