@@ -86,6 +86,7 @@ accelerations ν̇_c to |u̇| ≤ du_max, |ω̇| ≤ dw_max before (E4). While a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -205,13 +206,71 @@ def Ta_matrix(u: float, w: float) -> np.ndarray:
     return np.array([[0.0, 0.0, -w * w, u, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, u * w, w]])
 
 
+@dataclass(frozen=True)
+class _Law:
+    """The constants of (E4), (E8) as plain floats (the law runs every 0.1 s on a few
+    scalars, where numpy's per-call overhead would be most of its cost)."""
+
+    K1: tuple[float, float, float, float]  # row-major 2×2
+    K2: tuple[float, float, float, float]
+    P: tuple[tuple[float, ...], ...]  # 4×4
+    KA1_inv: tuple[tuple[float, ...], ...]  # 6×6, or its diagonal (6,) when diagonal
+    KA2_inv: tuple[tuple[float, ...], ...] | tuple[float, ...]
+    floor: tuple[float, float]  # l_1, l_2 of the projection
+    reset: tuple[float, float]  # l_i + ζ_i
+    S_A: float
+    C_V3: float
+    u_max: float
+    w_max: float
+    du_max: float
+    dw_max: float
+    accel_tau: float
+    from_command: bool
+
+    @classmethod
+    def of(cls, g: Gains, P: np.ndarray) -> _Law:
+        def flat(m) -> tuple[float, float, float, float]:
+            m = np.asarray(m, float).reshape(2, 2)
+            return (float(m[0, 0]), float(m[0, 1]), float(m[1, 0]), float(m[1, 1]))
+
+        def gain(m) -> tuple:
+            m = np.asarray(m, float)
+            if np.array_equal(m, np.diag(np.diag(m))):
+                return tuple(np.diag(m).tolist())
+            return tuple(tuple(row) for row in m.tolist())
+
+        l, zeta = np.asarray(g.l, float), np.asarray(g.zeta, float)
+        return cls(flat(g.K1), flat(g.K2), tuple(tuple(row) for row in P.tolist()),
+                   gain(g.KA1_inv), gain(g.KA2_inv), (float(l[0]), float(l[1])),
+                   (float(l[0] + zeta[0]), float(l[1] + zeta[1])),
+                   float(g.S_A), float(g.C_V3), float(g.u_max), float(g.w_max),
+                   float(g.du_max), float(g.dw_max), float(g.accel_tau),
+                   g.accel_source == "command")
+
+
+def _clip(v: float, lim: float) -> float:
+    return -lim if v < -lim else (lim if v > lim else v)
+
+
+def _floats(v) -> list[float]:
+    return v.tolist() if isinstance(v, np.ndarray) else [float(x) for x in v]
+
+
+def _times(gain: tuple, v: list[float]) -> list[float]:
+    """``gain @ v`` of a 6×6 gain kept as rows, or as its diagonal."""
+    if not isinstance(gain[0], tuple):
+        return [g * x for g, x in zip(gain, v, strict=True)]
+    return [sum(g * x for g, x in zip(row, v, strict=True)) for row in gain]
+
+
 class AdaptiveController:
     """The switching adaptive tracking controller (E4), (E8), (E9), with projection.
 
     Call ``command`` once per control period with the measured pose of h and speeds.
 
     Args:
-        gains: ``Gains`` (copied; change ``controller.gains`` to retune).
+        gains: ``Gains``, only read (assign a new one to ``controller.gains`` to retune:
+            P and the law's constants are derived again).
         a: distance of the control point h ahead of the axle (m); paper §III: 0.7 m.
     """
 
@@ -219,14 +278,24 @@ class AdaptiveController:
         self.gains = gains if gains is not None else Gains()
         self.a = float(a)
         self.adapt = True
-        self._P = self.gains.P()
         self._theta = np.asarray(self.gains.theta0, float).copy()
         self._mode = 1
-        self._nu_prev: np.ndarray | None = None
-        self._accel = np.zeros(2)
+        self._nu_prev: tuple[float, float] | None = None
+        self._accel = (0.0, 0.0)
         self.last_V: float = float("nan")
         self.last_e_T: np.ndarray = np.zeros(4)
         self.saturated = False
+
+    @property
+    def gains(self) -> Gains:
+        """The gains (E4), (E8), (E9) and limits in use."""
+        return self._gains
+
+    @gains.setter
+    def gains(self, value: Gains) -> None:
+        self._gains = value
+        self._P = value.P()
+        self._law = _Law.of(value, self._P)
 
     # ---- state -------------------------------------------------------------------------
     @property
@@ -263,7 +332,7 @@ class AdaptiveController:
         self._theta = np.asarray(self.gains.theta0, float).copy()
         self._mode = 1
         self._nu_prev = None
-        self._accel = np.zeros(2)
+        self._accel = (0.0, 0.0)
 
     # ---- the law -----------------------------------------------------------------------
     def lyapunov(self, e_T: np.ndarray) -> float:
@@ -281,6 +350,9 @@ class AdaptiveController:
     ) -> tuple[float, float]:
         """(u_ref, ω_ref) for the next period ``dt`` (m/s, rad/s).
 
+        The law of the module doc written out on scalars: J, M, N and T_a as in
+        :func:`J_matrix`, :func:`M_matrix`, :func:`N_vector`, :func:`Ta_matrix`.
+
         Args:
             t: time (s); unused by the law, kept for logging symmetry.
             pose_h: (x, y, ψ) of the control point h in the global frame (m, m, rad).
@@ -288,62 +360,73 @@ class AdaptiveController:
             ref: desired h_d, ḣ_d, ḧ_d at ``t`` (global frame).
             dt: control period (s), the step of the adaptive-law integration.
         """
-        g = self.gains
-        x, y, psi = (float(v) for v in pose_h)
+        law = self._law
+        x, y, psi = _floats(pose_h)
+        u, w = float(u), float(w)
         a = self.a
-        nu = np.array([u, w], float)
-        h = np.array([x, y])
-        dh = J_matrix(psi, a) @ nu  # ḣ from measured ν (E1)
-        e = np.asarray(ref.h_d, float) - h
-        de = np.asarray(ref.dh_d, float) - dh
-        e_T = np.concatenate([e, de])
-        V = self.lyapunov(e_T)
-        self.last_e_T, self.last_V = e_T, V
+        c, s = math.cos(psi), math.sin(psi)
+        hd_x, hd_y = _floats(ref.h_d)
+        dhd_x, dhd_y = _floats(ref.dh_d)
+        ddhd_x, ddhd_y = _floats(ref.ddh_d)
+        # ḣ from the measured ν (E1); e = h_d − h, ė = ḣ_d − ḣ; e_T = [e; ė]
+        e_T = (hd_x - x, hd_y - y, dhd_x - (c * u - a * s * w), dhd_y - (s * u + a * c * w))
+        Pe = [sum(pij * ej for pij, ej in zip(row, e_T, strict=True)) for row in law.P]
+        V = sum(ei * pei for ei, pei in zip(e_T, Pe, strict=True))
+        self.last_e_T, self.last_V = np.array(e_T), V
 
         # switching logic (E9)
-        if g.switching:
-            if self._mode == 1 and np.linalg.norm(e_T) <= g.S_A:
+        if self.gains.switching:
+            if self._mode == 1 and math.sqrt(sum(v * v for v in e_T)) <= law.S_A:
                 self._mode = 2
-            if self._mode == 2 and V <= g.C_V3:
+            if self._mode == 2 and V <= law.C_V3:
                 self._mode = 3
-            elif self._mode == 3 and V > g.C_V3:
+            elif self._mode == 3 and V > law.C_V3:
                 self._mode = 2
 
-        M = M_matrix(psi, a)
-        N = N_vector(psi, u, w, a)
-        v = np.asarray(ref.ddh_d, float) + g.K1 @ de + g.K2 @ e  # (E4)
-        nu_dot_c = M @ (v - N)
-        lim = np.array([g.du_max, g.dw_max])
-        clipped = bool(np.any(np.abs(nu_dot_c) > lim))
-        nu_dot_c = np.clip(nu_dot_c, -lim, lim)
-        th = self._theta
-        v_ref = np.array([th[0], th[1]]) * nu_dot_c + Ta_matrix(u, w) @ th  # (E4)
-        vlim = np.array([g.u_max, g.w_max])
-        clipped |= bool(np.any(np.abs(v_ref) > vlim))
-        v_ref = np.clip(v_ref, -vlim, vlim)
+        # v = ḧ_d + K1 ė + K2 e and ν̇_c = M (v − N) (E4), clipped
+        e0, e1, de0, de1 = e_T
+        k1, k2 = law.K1, law.K2
+        v0 = ddhd_x + (k1[0] * de0 + k1[1] * de1) + (k2[0] * e0 + k2[1] * e1)
+        v1 = ddhd_y + (k1[2] * de0 + k1[3] * de1) + (k2[2] * e0 + k2[3] * e1)
+        n0, n1 = -u * w * s - a * w * w * c, u * w * c - a * w * w * s  # N = J̇ ν
+        r0, r1 = v0 - n0, v1 - n1
+        ud_c, wd_c = c * r0 + s * r1, (-s * r0 + c * r1) / a
+        clipped = abs(ud_c) > law.du_max or abs(wd_c) > law.dw_max
+        ud_c, wd_c = _clip(ud_c, law.du_max), _clip(wd_c, law.dw_max)
+        th = self._theta.tolist()
+        # v_ref = D̂ ν̇_c + T_a θ̂ (E4), clipped
+        u_ref = th[0] * ud_c + (-w * w * th[2] + u * th[3])
+        w_ref = th[1] * wd_c + (u * w * th[4] + w * th[5])
+        clipped = clipped or abs(u_ref) > law.u_max or abs(w_ref) > law.w_max
+        u_ref, w_ref = _clip(u_ref, law.u_max), _clip(w_ref, law.w_max)
         self.saturated = clipped
 
         # ν̇ for the regressor T (module doc)
         if self._nu_prev is not None and dt > 0:
-            diff = (nu - self._nu_prev) / dt
-            alpha = dt / (g.accel_tau + dt)
-            self._accel = self._accel + alpha * (diff - self._accel)
-        self._nu_prev = nu
-        nu_dot = nu_dot_c if g.accel_source == "command" else self._accel
+            alpha = dt / (law.accel_tau + dt)
+            (pu, pw), (au, aw) = self._nu_prev, self._accel
+            self._accel = (au + alpha * ((u - pu) / dt - au), aw + alpha * ((w - pw) / dt - aw))
+        self._nu_prev = (u, w)
+        ud, wd = (ud_c, wd_c) if law.from_command else self._accel
 
         if self.adapt and self._mode != 3 and not clipped and dt > 0:
-            gain = g.KA1_inv if self._mode == 1 else g.KA2_inv
-            T = Ta_matrix(u, w)
-            T[0, 0], T[1, 1] = nu_dot
-            Y_low = np.linalg.inv(M) @ (T / np.array([[th[0]], [th[1]]]))  # M⁻¹ D̂⁻¹ T
-            PY = self._P[:, 2:] @ Y_low  # P Y with Y = [0; Y_low]
-            self._theta = th + dt * (gain @ (PY.T @ e_T))  # (E8), explicit Euler
-            self._project()
-        return float(v_ref[0]), float(v_ref[1])
+            # θ̂' = K_A⁻¹ Yᵀ P e_T with Y = [0; M⁻¹ D̂⁻¹ T] (E8): Yᵀ P e_T = Y_lowᵀ q,
+            # q the lower half of P e_T; the columns of Y_low are J (T_j / θ̂_{1,2})
+            q0, q1 = Pe[2], Pe[3]
+            T0 = (ud, 0.0, -w * w, u, 0.0, 0.0)  # T = [diag(ν̇) | T_a(:, 2:6)]
+            T1 = (0.0, wd, 0.0, 0.0, u * w, w)
+            grad = []
+            for t0j, t1j in zip(T0, T1, strict=True):
+                y0, y1 = t0j / th[0], t1j / th[1]
+                grad.append((c * y0 - a * s * y1) * q0 + (s * y0 + a * c * y1) * q1)
+            rate = _times(law.KA1_inv if self._mode == 1 else law.KA2_inv, grad)
+            th = [ti + dt * ri for ti, ri in zip(th, rate, strict=True)]  # explicit Euler
+            self._theta = np.array(self._project(th))
+        return u_ref, w_ref
 
-    def _project(self) -> None:
+    def _project(self, th: list[float]) -> list[float]:
         """Projection of θ̂1, θ̂2 (paper §II-E 4, module doc)."""
-        g = self.gains
         for i in (0, 1):
-            if self._theta[i] <= g.l[i]:
-                self._theta[i] = g.l[i] + g.zeta[i]
+            if th[i] <= self._law.floor[i]:
+                th[i] = self._law.reset[i]
+        return th

@@ -51,3 +51,24 @@ def points_to_frame(frame: np.ndarray, pts) -> np.ndarray:
     c, s = math.cos(frame[2]), math.sin(frame[2])
     pts = np.asarray(pts, float).reshape(-1, 2) - np.asarray(frame[:2], float)
     return pts @ np.array([[c, -s], [s, c]])
+
+
+def any_within(a, b, radius: float) -> bool:
+    """Is any point of ``b`` (m, 2) closer than ``radius`` to any point of ``a`` (k, 2)?
+
+    Brute force over the pairs, but only for the points of ``b`` inside the bounding box
+    of ``a`` grown by ``radius`` (a point outside it is at least ``radius`` from every
+    point of ``a``): a path's samples against a scan's returns cost the returns near the
+    path only.
+    """
+    a = np.asarray(a, float).reshape(-1, 2)
+    b = np.asarray(b, float).reshape(-1, 2)
+    if not len(a) or not len(b):
+        return False
+    grow = radius + 1e-9
+    lo, hi = a.min(axis=0) - grow, a.max(axis=0) + grow
+    near = b[(b[:, 0] > lo[0]) & (b[:, 0] < hi[0]) & (b[:, 1] > lo[1]) & (b[:, 1] < hi[1])]
+    if not len(near):
+        return False
+    d2 = ((a[:, None, :] - near[None, :, :]) ** 2).sum(-1)
+    return bool(np.any(d2 < radius * radius))

@@ -44,7 +44,7 @@ from enum import StrEnum
 
 import numpy as np
 from wheelchair_twin.pipeline.control import AdaptiveController, Gains, J_matrix, Reference
-from wheelchair_twin.pipeline.geometry import points_to_parent, wrap
+from wheelchair_twin.pipeline.geometry import any_within, points_to_parent, wrap
 from wheelchair_twin.pipeline.perception.doorway import DoorParams, Doorway, detect
 from wheelchair_twin.pipeline.perception.features import FeatureParams, Features, extract
 from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
@@ -138,12 +138,13 @@ class DoorCrossing:
         self._searched = 0.0
         self._last_cmd = (0.0, 0.0)
         self._door_normal: np.ndarray | None = None
-        self._ticks: np.ndarray | None = None
+        self._ticks: list[int] | None = None
         self._planned_door: np.ndarray | None = None
         self._kept = 0
         self._backed = 0.0
         self._backoff_since: float | None = None  # start of the back-off under way
         self._tracking_since = 0.0
+        self._ref: tuple | None = None  # (trajectory, t, its state at t), see _desired
 
     def _make_localizer(self):
         if self.config.localization == "odometry":
@@ -158,7 +159,8 @@ class DoorCrossing:
         return self.detected_at is not None
 
     def pose_h(self) -> np.ndarray:
-        x, y, psi = self.localizer.pose
+        """(x, y, ψ) of the control point h, ``a`` ahead of the estimated axle pose."""
+        x, y, psi = np.asarray(self.localizer.pose, float).tolist()
         a = self.chair.control_point
         return np.array([x + a * math.cos(psi), y + a * math.sin(psi), psi])
 
@@ -171,7 +173,8 @@ class DoorCrossing:
             np.asarray(self.localizer.pose_cov).copy() if started else None,
             np.asarray(self.localizer.door).copy() if started else None,
             np.asarray(self.localizer.door_cov).copy() if started else None,
-            traj.state(t).h if (traj is not None and self.phase == Phase.TRACK) else None,
+            self._desired(traj, t).h if (traj is not None and self.phase == Phase.TRACK)
+            else None,
             self.controller.mode, self.controller.theta_hat.copy(),
         )
 
@@ -204,8 +207,9 @@ class DoorCrossing:
         pose_h = self.pose_h()
         door_g = np.asarray(self.localizer.door, float)
         normal_g = self._door_normal  # the global frame is the chair frame at detection
-        to_door = float((pose_h[:2] - door_g) @ normal_g)  # < 0 before the door line
-        dist = float(np.hypot(*(pose_h[:2] - door_g)))
+        (hx, hy, _), (gx, gy), (nx, ny) = pose_h.tolist(), door_g.tolist(), normal_g.tolist()
+        to_door = (hx - gx) * nx + (hy - gy) * ny  # < 0 before the door line
+        dist = math.hypot(hx - gx, hy - gy)
 
         if self._backoff_since is not None:  # a back-off runs to its end (module doc)
             return self._wait(t, "backing off", scan)
@@ -240,7 +244,7 @@ class DoorCrossing:
             self._backed = 0.0
         self.phase = Phase.TRACK
         traj = self.path.trajectory
-        ref = traj.state(t)
+        ref = self._desired(traj, t)
         if traj.done(t) and abs(enc.u) < 0.03 and to_door > 0:
             self.phase = Phase.DONE
             self.result = "crossed"
@@ -249,19 +253,25 @@ class DoorCrossing:
                                                Reference(ref.h, ref.dh, ref.ddh), DT)
         return self._command(u_ref, w_ref)
 
+    def _desired(self, traj, t: float) -> DesiredState:
+        """``traj.state(t)``, kept for the snapshot of the same step."""
+        if self._ref is None or self._ref[0] is not traj or self._ref[1] != t:
+            self._ref = (traj, t, traj.state(t))
+        return self._ref[2]
+
     def _period_velocity(self, enc) -> tuple[float, float]:
         """(u, ω) averaged over the last control period, from the change of the ticks.
 
         The encoders' own ``u``, ``w`` are differenced over a short window (the
         controller wants them fresh); dead reckoning over 0.1 s wants the average.
         """
-        prev, self._ticks = self._ticks, np.asarray(enc.ticks)
+        prev, self._ticks = self._ticks, np.asarray(enc.ticks).tolist()
         if prev is None:
             return enc.u, enc.w
-        dphi = (self._ticks - prev) * (2 * math.pi / enc.ticks_per_rev)
+        k = 2 * math.pi / enc.ticks_per_rev
+        dr, dl = (self._ticks[0] - prev[0]) * k, (self._ticks[1] - prev[1]) * k
         r, d = self.chair.wheel_radius, self.chair.track
-        return (float(r * (dphi[0] + dphi[1]) / (2 * DT)),
-                float(r * (dphi[0] - dphi[1]) / (d * DT)))
+        return r * (dr + dl) / (2 * DT), r * (dr - dl) / (d * DT)
 
     def _plan(self, scan: Scan, pose_h, door_g, normal_g, t: float) -> None:
         moving = self.path is not None and self.path.trajectory is not None and \
@@ -305,12 +315,9 @@ class DoorCrossing:
                                 heading=pose_h[2], slow_points=door_g[None, :])
         scan_pts = self._scan_global(scan)
         ss = np.linspace(0.0, traj.spline.x[-1], max(10, int(traj.length / 0.05)))
-        line = traj.spline(ss)
-        if len(scan_pts):
-            d2 = ((line[:, None, :] - scan_pts[None, :, :]) ** 2).sum(-1).min(axis=1)
-            if np.any(d2 < (self.chair.width / 2) ** 2):
-                path.blocked, path.reason = True, "doorway not clear (final approach)"
-                return path
+        if any_within(traj.spline(ss), scan_pts, self.chair.width / 2):
+            path.blocked, path.reason = True, "doorway not clear (final approach)"
+            return path
         path.trajectory = traj
         return path
 
@@ -326,12 +333,9 @@ class DoorCrossing:
         ts = np.arange(t, traj.t0 + traj.duration, 0.2)
         if ts.size == 0:
             return True
-        ahead = np.array([traj.state(tt).h for tt in ts])
-        pts = self._scan_global(scan)
-        if len(pts) == 0:
-            return True
-        d2 = ((ahead[:, None, :] - pts[None, :, :]) ** 2).sum(-1).min(axis=1)
-        return bool(np.all(d2 >= (self.chair.width / 2 + self.planner_params.margin / 2) ** 2))
+        ahead = traj.positions(ts)
+        clear = self.chair.width / 2 + self.planner_params.margin / 2
+        return not any_within(ahead, self._scan_global(scan), clear)
 
     def _scan_global(self, scan: Scan) -> np.ndarray:
         """(k, 2) laser returns in the global (SLAM) frame, placed with the pose estimate."""
@@ -344,13 +348,24 @@ class DoorCrossing:
         then moved along the measured (u, ω) for ``lookahead`` seconds at 0.25 s steps. A
         return inside means brake: the planner checked its spline on an older scan, and
         people move.
+
+        Only the returns that could be inside are checked: a footprint moved by d and
+        turned by Δψ has no point farther from the laser than ρ + |d| + |m| |Δψ| (ρ: its
+        farthest corner from the laser, m the laser's mount, |d| ≤ |u| t, |Δψ| = |ω| t),
+        so returns beyond that range are left out without being placed.
         """
         cfg = self.config
-        pts = scan.points() + np.asarray(scan.mount)  # chair frame at the current pose
-        if len(pts) == 0:
-            return False
+        mx, my = (float(v) for v in scan.mount)
         rear, front = -self.chair.footprint[0], self.chair.footprint[1]
         half = self.chair.width / 2 + cfg.footprint_margin
+        back, ahead = -rear - cfg.footprint_margin, front + cfg.footprint_margin
+        rho = max(math.hypot(x - mx, y - my) for x in (back, ahead) for y in (-half, half))
+        reach = rho + (abs(u) + math.hypot(mx, my) * abs(w)) * cfg.lookahead + 1e-6
+        near = np.flatnonzero(scan.ranges < reach)  # nan (dropouts) and inf compare False
+        if near.size == 0:
+            return False
+        r, a = scan.ranges[near], scan.angles[near]
+        pts = np.column_stack((r * np.cos(a) + mx, r * np.sin(a) + my))  # chair frame now
         tau = np.arange(0.0, cfg.lookahead + 1e-9, 0.25)
         dpsi = w * tau
         if abs(w) > 1e-6:

@@ -18,6 +18,7 @@ pipeline side (:mod:`pipeline.view.meshcat`) gets plain arrays from it.
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -89,12 +90,14 @@ def geom_rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
 
 def rgb_hex(rgba) -> int:
     """0xRRGGBB of an rgba in [0, 1]."""
-    r, g, b = (int(round(float(np.clip(c, 0, 1)) * 255)) for c in rgba[:3])
+    r, g, b = (int(round(min(max(float(c), 0.0), 1.0) * 255)) for c in rgba[:3])
     return (r << 16) | (g << 8) | b
 
 
+@functools.lru_cache(maxsize=64)
 def capsule_mesh(radius: float, half_length: float, n: int = 24, rings: int = 6):
-    """Vertices and faces of a capsule along z (MuJoCo's capsule): cylinder + two caps."""
+    """Vertices and faces of a capsule along z (MuJoCo's capsule): cylinder + two caps
+    (made once per size: read-only arrays)."""
     verts = []
     # latitude rings: top cap (from the pole down), then the bottom cap (down to the pole)
     lats = [(half_length, math.pi / 2 * (1 - i / rings)) for i in range(rings + 1)]
@@ -111,7 +114,10 @@ def capsule_mesh(radius: float, half_length: float, n: int = 24, rings: int = 6)
             j2 = (j + 1) % n
             faces.append((a + j, b + j, b + j2))
             faces.append((a + j, b + j2, a + j2))
-    return np.asarray(verts, np.float32), np.asarray(faces, np.uint32)
+    verts, faces = np.asarray(verts, np.float32), np.asarray(faces, np.uint32)
+    verts.setflags(write=False)
+    faces.setflags(write=False)
+    return verts, faces
 
 
 def geometry(model: mujoco.MjModel, gv: GeomVisual):

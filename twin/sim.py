@@ -74,7 +74,7 @@ class Twin:
         self._site_h = name(mujoco.mjtObj.mjOBJ_SITE, "h")
         self._site_laser = name(mujoco.mjtObj.mjOBJ_SITE, "laser")
         self._footprint = name(mujoco.mjtObj.mjOBJ_GEOM, "footprint")
-        self._wheel_q = [m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, f"wheel_{s}")]
+        self._wheel_q = [int(m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, f"wheel_{s}")])
                          for s in ("right", "left")]
         self._act = [name(mujoco.mjtObj.mjOBJ_ACTUATOR, "u_ref"),
                      name(mujoco.mjtObj.mjOBJ_ACTUATOR, "w_ref")]
@@ -96,6 +96,7 @@ class Twin:
         # chair against obstacle
         self._geom_code = np.where(self._is_chair_geom, 1, 0).astype(np.int8)
         self._geom_code[self._obstacles] = 2
+        self._is_obstacle = self._geom_code == 2
         self._boxes_cache: tuple[np.ndarray, np.ndarray] | None = None
         # obstacles that move (people, mocap bodies): indices into _obstacles, and the
         # half size of their boxes (bounding sphere + footprint radius + 0.5 m)
@@ -108,6 +109,7 @@ class Twin:
         n = nz.beams
         fov = math.radians(nz.fov_deg)
         self._angles = np.linspace(-fov / 2, fov / 2, n) if n > 1 else np.zeros(1)
+        self._angles.setflags(write=False)  # shared by every scan
         self._local_dirs = np.column_stack(
             (np.cos(self._angles), np.sin(self._angles), np.zeros(n))
         )
@@ -130,7 +132,7 @@ class Twin:
         for _ in range(50):
             mujoco.mj_step(self.model, self.data, CHUNK_STEPS)
         self.data.time = 0.0
-        self._q_prev = self.data.qpos[self._wheel_q].copy()
+        self._q_prev = self._wheel_angles()
         self._touching: set[str] = set()
         self._v_prev = self._body_velocity()
         self._accel = np.zeros(2)
@@ -152,10 +154,12 @@ class Twin:
         touching: set[str] = set()
         chunks = self._steps_per_period // CHUNK_STEPS
         near = self._near_obstacle()
+        people = self.scenario.person is not None
         for c in range(chunks):
-            self._place_people(d.time)
+            if people:
+                self._place_people(d.time)
             if c == chunks - 1:
-                self._q_prev = d.qpos[self._wheel_q].copy()
+                self._q_prev = self._wheel_angles()
             mujoco.mj_step(self.model, d, CHUNK_STEPS)
             if near:
                 touching |= self._contacts()
@@ -188,13 +192,13 @@ class Twin:
         r[(self._geomid < 0) | (r > nz.max_range)] = np.inf
         if nz.dropout > 0:
             r[self._rng_drop.random(r.size) < nz.dropout] = np.nan
-        return Scan(self.time, r, self._angles.copy(), nz.max_range, self.chair.laser_mount)
+        return Scan(self.time, r, self._angles, nz.max_range, self.chair.laser_mount)
 
     def encoders(self) -> Encoders:
         """Quantised wheel ticks and the speeds differenced over the last 20 ms chunk."""
         tpr = self.scenario.noise.encoder_ticks
         k = tpr / (2 * math.pi)
-        (qr, ql), (pr, pl) = self.data.qpos[self._wheel_q].tolist(), self._q_prev.tolist()
+        (qr, ql), (pr, pl) = self._wheel_angles(), self._q_prev
         tr, tl = math.floor(qr * k), math.floor(ql * k)
         window = CHUNK_STEPS * self.model.opt.timestep
         dr = (tr - math.floor(pr * k)) / k / window  # wheel rates from the tick counts
@@ -305,12 +309,19 @@ class Twin:
         if d.ncon == 0:
             return set()
         pairs = d.contact.geom[: d.ncon]
+        if not self._is_obstacle[pairs].any():  # the usual case: wheels on the floor
+            return set()
         code = self._geom_code[pairs]
         hits = code[:, 0] * code[:, 1] == 2
         if not hits.any():
             return set()
         other = np.where(code[hits][:, 1] == 2, pairs[hits][:, 1], pairs[hits][:, 0])
         return {self.model.geom(int(g)).name for g in other}
+
+    def _wheel_angles(self) -> tuple[float, float]:
+        """(right, left) drive-wheel angles (rad)."""
+        q = self.data.qpos
+        return float(q[self._wheel_q[0]]), float(q[self._wheel_q[1]])
 
     def _body_velocity(self) -> np.ndarray:
         """World-frame linear velocity (x, y) of the axle centre."""

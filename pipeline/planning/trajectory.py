@@ -117,10 +117,7 @@ class Trajectory:
         (:class:`_Pieces`): the closed loop asks for a state every period and the
         planner's checks many more; scipy's per-call overhead was most of the cost.
         """
-        if self._pieces is None:
-            self._pieces = (_Pieces(PPoly.from_spline(self.sigma_of_t)),
-                            _Pieces(self.s_of_sigma), _Pieces(self.spline))
-        sig_t, s_sig, p_s = self._pieces
+        sig_t, s_sig, p_s = self._pieces_made()
         tau = min(max(t - self.t0, 0.0), self.duration)
         sig, dsig, ddsig = sig_t.eval(tau)
         sig = min(max(sig, 0.0), self.length)
@@ -135,6 +132,20 @@ class Trajectory:
         dds = (ddsig - (d1x * d2x + d1y * d2y) / n1 * ds * ds) / n1
         return DesiredState(float(t), np.array((px, py)), np.array((d1x * ds, d1y * ds)),
                             np.array((d2x * ds * ds + d1x * dds, d2y * ds * ds + d1y * dds)))
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        """(k, 2) desired positions h_d at the absolute times ``ts``: ``state(t).h`` of
+        each, evaluated for all at once (the same arithmetic, element by element)."""
+        sig_t, s_sig, p_s = self._pieces_made()
+        tau = np.clip(np.asarray(ts, float) - self.t0, 0.0, self.duration)
+        sig = np.clip(sig_t.values(tau)[0], 0.0, self.length)
+        return p_s.values(s_sig.values(sig)[0]).T
+
+    def _pieces_made(self) -> tuple[_Pieces, _Pieces, _Pieces]:
+        if self._pieces is None:
+            self._pieces = (_Pieces(PPoly.from_spline(self.sigma_of_t)),
+                            _Pieces(self.s_of_sigma), _Pieces(self.spline))
+        return self._pieces
 
     def done(self, t: float) -> bool:
         return t - self.t0 >= self.duration
@@ -155,6 +166,7 @@ class _Pieces:
 
     def __init__(self, pp: PPoly) -> None:
         self.x = pp.x.tolist()
+        self._x = np.asarray(pp.x, float)  # the same breakpoints, for :meth:`values`
         self.c = np.asarray(pp.c, float)  # (order, intervals[, 2]), high → low
         self.last = self.c.shape[1] - 1
 
@@ -171,6 +183,17 @@ class _Pieces:
             dp = dp * z + p
             p = p * z + a
         return p, dp, 2.0 * ddp
+
+    def values(self, v: np.ndarray) -> np.ndarray:
+        """p at each of the points ``v``, by Horner's rule as :meth:`eval` (one row per
+        component: (1, k) for a scalar polynomial, (2, k) for a planar curve)."""
+        i = np.clip(np.searchsorted(self._x, v, side="right") - 1, 0, self.last)
+        z = v - self._x[i]
+        coef = self.c[:, i]  # (order, k[, 2])
+        p = np.zeros(coef.shape[1:])
+        for a in coef:
+            p = p * (z if p.ndim == 1 else z[:, None]) + a
+        return p[None, :] if p.ndim == 1 else p.T
 
     def eval2(self, v: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """(p, p', p'') of each of the two components of a planar curve at ``v``."""

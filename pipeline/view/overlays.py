@@ -154,6 +154,51 @@ def slam_world(raw: dict, frame: np.ndarray) -> dict:
     }
 
 
+SLAM_KEYS = ("walls", "corners", "door", "ellipses")
+_ELLIPSE_POINTS = _CIRCLE_IDX.size  # vertices of one drawn ellipse (24 segments)
+
+
+def slam_series(raws: list[dict | None], frame: np.ndarray) -> dict[str, tuple]:
+    """:func:`slam_world` of many steps at once (a recording's whole run).
+
+    Per key of :data:`SLAM_KEYS`: the world points of every step one after the other,
+    (N, 2), and how many of them each step has (0 for a step without a SLAM state).
+    Every step's points are transformed in one go, and all ellipses drawn in one call.
+    """
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in SLAM_KEYS}
+    counts: dict[str, list[int]] = {k: [] for k in SLAM_KEYS}
+    means, covs = [], []
+    for raw in raws:
+        if raw is None:
+            for k in SLAM_KEYS:
+                counts[k].append(0)
+            continue
+        door = raw["door"].reshape(1, 2)
+        corners = raw["corners"]
+        for k, pts in (("walls", raw["segments"].reshape(-1, 2)), ("corners", corners),
+                       ("door", door)):
+            parts[k].append(pts)
+            counts[k].append(len(pts))
+        step_means = [door, raw["pose"][None, :2]]
+        step_covs = [raw["door_cov"][None], raw["pose_cov"][None, :2, :2]]
+        if len(raw["corner_covs"]) == len(corners) and len(corners):
+            step_means.append(corners)
+            step_covs.append(np.asarray(raw["corner_covs"], float).reshape(-1, 2, 2))
+        means += step_means
+        covs += step_covs
+        counts["ellipses"].append(sum(len(m) for m in step_means) * _ELLIPSE_POINTS)
+
+    def world(pieces: list[np.ndarray]) -> np.ndarray:
+        return points_to_parent(frame, np.concatenate(pieces)) if pieces else np.zeros((0, 2))
+
+    out = {k: (world(parts[k]), counts[k]) for k in ("walls", "corners", "door")}
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    R = np.array([[c, -s], [s, c]])
+    ell = ellipses(world(means), R @ np.concatenate(covs) @ R.T) if means else np.zeros((0, 2))
+    out["ellipses"] = (ell, counts["ellipses"])
+    return out
+
+
 def capture(twin, pipe, sample, scene, frame: np.ndarray | None) -> StepState:
     """What the view shows after one step (plain arrays; nothing fed back)."""
     f = pipe.features

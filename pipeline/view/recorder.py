@@ -6,6 +6,9 @@ animation): :class:`Recorder` keeps only arrays per step and builds the meshcat
 from __future__ import annotations
 
 import base64
+import contextlib
+import functools
+import gc
 import json
 import math
 import warnings
@@ -25,18 +28,19 @@ with warnings.catch_warnings():  # meshcat imports zmq.eventloop.ioloop (depreca
 from wheelchair_twin.pipeline.view.camera import setup_camera
 from wheelchair_twin.pipeline.view.overlays import (
     OVERLAY_Z,
+    SLAM_KEYS,
     SPEC,
     SPECS,
     Framing,
     StepState,
     capture,
     overlay_object,
-    overlay_vertices,
     pack,
     plan_arrays,
     planar,
     pose_world,
     quat_matrix,
+    slam_series,
     triad,
     xyz,
 )
@@ -95,14 +99,42 @@ class RecordingWindow:
         return out
 
     def get_scene(self) -> str:
-        js_path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
         cmds = ",\n".join('"' + base64.b64encode(b).decode("ascii") + '"' for b in self.blobs())
         frames = json.dumps(self.frames or {"times": [], "overlays": {}}, separators=(",", ":"))
-        return (_HTML.replace("{mainminjs}", js_path.read_text(encoding="utf-8"))
-                .replace("{commands}", cmds).replace("{frames}", frames))
+        # one join of the page's pieces: the script and the commands are megabytes
+        head, rest = _HTML.split("{mainminjs}")
+        middle, rest = rest.split("{commands}")
+        before, tail = rest.split("{frames}")
+        return "".join((head, _viewer_js(), middle, cmds, before, frames, tail))
 
     def close(self) -> None:
         pass
+
+
+@functools.lru_cache(maxsize=1)
+def _viewer_js() -> str:
+    """meshcat's viewer script (read once)."""
+    js_path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    return js_path.read_text(encoding="utf-8")
+
+
+@contextlib.contextmanager
+def _collector_paused():
+    """The cyclic garbage collector off while a page is built.
+
+    Building the animation makes tens of thousands of small lists and dicts (the
+    keyframes), none of them in a cycle; each 700 of them would start a collection of
+    the young generations, and every tenth of those may become a full one, which walks
+    the whole heap (numba, scipy, MuJoCo: ~10⁵ objects, ~0.1 s). Freed by reference
+    counting, they need no collector; it is switched back on (if it was on) after.
+    """
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
 
 
 _HTML = """<!DOCTYPE html>
@@ -207,6 +239,10 @@ class Recorder:
         """The scene, its animation and the overlays' frame ranges, in a window."""
         if not self.steps:
             raise ValueError("nothing recorded")
+        with _collector_paused():
+            return self._build()
+
+    def _build(self) -> RecordingWindow:
         win = RecordingWindow()
         vis = meshcat.Visualizer(window=win)
         scene = self.scene
@@ -239,15 +275,29 @@ class Recorder:
         return win
 
     def _series(self) -> dict[str, tuple[np.ndarray, list[int], list[int]]]:
-        """Per overlay: all vertices, and per step the first vertex and how many."""
-        frame, z = self.frame, self.scene.overlay_height
-        per_step = [overlay_vertices(s, frame, z, plans=False) for s in self.steps]
+        """Per overlay: all vertices, and per step the first vertex and how many.
+
+        Each overlay's points of the whole run are stacked and transformed at once (the
+        SLAM map by :func:`slam_series`), not step by step.
+        """
+        frame, z, steps = self.frame, self.scene.overlay_height, self.steps
+        per_step = {"laser": [s.laser for s in steps],
+                    "features/segments": [s.segments.reshape(-1, 2) for s in steps],
+                    "features/corners": [s.corners for s in steps]}
+        stacked = {key: (np.concatenate(seq) if seq else np.zeros((0, 2)), [len(v) for v in seq])
+                   for key, seq in per_step.items()}
+        if frame is not None:
+            slam = slam_series([s.slam for s in steps], frame)
+        else:
+            slam = {k: (np.zeros((0, 2)), [0] * len(steps)) for k in SLAM_KEYS}
+        stacked.update({f"slam/{k}": v for k, v in slam.items()})
         out = {}
         for spec in SPECS:
             if spec.key.startswith(("path/", "plan/")):
                 continue
-            seq = [v[spec.key] for v in per_step]
-            out[spec.key] = _concat(seq)
+            pts, counts = stacked[spec.key]
+            starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(int).tolist()
+            out[spec.key] = (xyz(pts, z), starts, counts)
         # plans: one block per plan, repeated steps point at the same block
         blocks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         nodes_seq, spline_seq = [], []
@@ -295,7 +345,8 @@ class Recorder:
 
     def html(self) -> str:
         """The whole run as one self-contained HTML page (meshcat's ``static_html``)."""
-        return meshcat.Visualizer(window=self.build()).static_html()
+        with _collector_paused():
+            return meshcat.Visualizer(window=self.build()).static_html()
 
     def write(self, path: str | Path) -> Path:
         """Write :meth:`html` to ``path`` atomically."""

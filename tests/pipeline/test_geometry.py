@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from wheelchair_twin.pipeline.geometry import (
+    any_within,
     compose,
     inverse,
     points_to_frame,
@@ -43,3 +44,19 @@ def test_pose_algebra():
         # composing poses agrees with moving points through both frames
         ab = compose(a, b)
         assert np.allclose(points_to_parent(ab, p), points_to_parent(a, points_to_parent(b, p)))
+
+
+def test_any_within_agrees_with_all_pairs():
+    """The bounding-box shortcut never changes the answer of the brute force, also for
+    points at exactly the radius (strictly closer counts) and empty sets."""
+    rng = np.random.default_rng(1)
+    for k in range(300):
+        a = rng.uniform(-2, 2, (int(rng.integers(1, 30)), 2))
+        b = rng.uniform(-4, 4, (int(rng.integers(0, 60)), 2))
+        r = float(rng.uniform(0.05, 1.0))
+        if k % 3 == 0 and len(b):  # a point of b at exactly r from a point of a
+            b[0] = a[0] + r * np.array([1.0, 0.0])
+        d2 = ((a[:, None, :] - b[None, :, :]) ** 2).sum(-1)
+        assert any_within(a, b, r) == bool(np.any(d2 < r * r))
+    assert not any_within(np.zeros((0, 2)), np.ones((3, 2)), 1.0)
+    assert not any_within(np.ones((3, 2)), np.zeros((0, 2)), 1.0)

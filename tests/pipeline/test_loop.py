@@ -143,8 +143,11 @@ def test_presets_cross_for_20_seeds(preset):
 
 #: random rooms that the loop, the planner and the controller were tuned on (their seeds)
 TUNED_SEEDS = range(0, 200)
-#: random rooms held out of the tuning: the crossing tests below run on these
-HELD_OUT_SEEDS = range(1000, 1200)
+#: random rooms whose failures shaped the back-off (a back-off runs to its end, faces the
+#: doorway's axis, turns only where the footprint is free; rooms 1044 and 1236 below)
+EXAMINED_SEEDS = range(1000, 2000)
+#: random rooms held out of all of that: the crossing tests below run on these
+HELD_OUT_SEEDS = range(2000, 2200)
 
 
 def _random_rooms(seeds: range):
@@ -159,8 +162,9 @@ def _random_rooms(seeds: range):
 
 @pytest.fixture(scope="module")
 def random_rooms():
-    """The 200 held-out rooms (seeds 1000–1199; the tuning used seeds 0–199)."""
-    assert not set(HELD_OUT_SEEDS) & set(TUNED_SEEDS)
+    """The 200 held-out rooms (seeds 2000–2199; tuning used 0–199, the back-off's
+    design 1000–1999)."""
+    assert not set(HELD_OUT_SEEDS) & (set(TUNED_SEEDS) | set(EXAMINED_SEEDS))
     return list(_random_rooms(HELD_OUT_SEEDS))
 
 
@@ -232,3 +236,39 @@ def test_chair_nosed_into_the_side_wall_backs_off_and_crosses():
     assert r.metrics.crossed and not r.metrics.collision, r.metrics.result
     backing = [s for s in r.samples if s.u_ref < 0]
     assert backing and any(abs(s.w_ref) > 0.05 for s in backing)
+
+
+def _backing(r):
+    return [s for s in r.samples if s.u_ref < 0 and s.phase == "wait"]
+
+
+def test_backing_off_inside_a_doorway_keeps_straight_and_crosses():
+    """Random room 1236: the chair is in the doorway when a person crossing beyond it
+    stops, waiting for the chair (people keep 15 cm from it), and the chair waits for the
+    person. Its back-off makes room by backing straight out — the doorway's axis is
+    straight ahead, and turning would swing the chair into a jamb (the back-off once
+    turned towards the door's midpoint, by then behind it, and hit the wall) — the
+    person walks on and the chair crosses."""
+    from wheelchair_twin.twin.scenario import random_scenario
+
+    r = run_scenario(random_scenario(1236, person_probability=1 / 3), seed=1236)
+    assert r.metrics.crossed and not r.metrics.collision, r.metrics.result
+    back = _backing(r)
+    assert sum(-s.u for s in back) * 0.1 >= 0.3  # it backed off (most of) the 0.4 m
+    psi = [s.axle[2] for s in back]
+    assert max(psi) - min(psi) < 0.02  # rad: straight out of the doorway
+
+
+def test_a_back_off_runs_to_its_end_and_lines_the_chair_up():
+    """Random room 1044: a 0.80 m door abutting the side wall, reached at an angle; the
+    front corner comes within the footprint margin of the side wall. The back-off, once
+    begun, runs its full distance (it was cut short as soon as the footprint check
+    cleared, and the chair crept on in stops and starts until the blockage timed out),
+    turning the chair towards the doorway's axis, and the chair crosses."""
+    from wheelchair_twin.twin.scenario import random_scenario
+
+    r = run_scenario(random_scenario(1044, person_probability=1 / 3), seed=1044)
+    assert r.metrics.crossed and not r.metrics.collision, r.metrics.result
+    back = _backing(r)
+    assert sum(-s.u for s in back) * 0.1 >= 0.35
+    assert any(abs(s.w_ref) > 0.05 for s in back)  # it turned where that was free

@@ -80,3 +80,19 @@ def test_replanning_is_continuous_in_position_and_velocity():
         _, h2, _, _, v2, at2, _ = _kinematics(tr2)
         assert v2.max() <= lim.v_max + 1e-6 and np.abs(at2).max() <= lim.a_max + 1e-6
         np.testing.assert_allclose(h2[-1], shifted[-1], atol=1e-6)
+
+
+def test_positions_are_the_states_positions_exactly():
+    """``Trajectory.positions`` (all times at once) is ``state(t).h`` of each time, to the
+    bit, before the start, along the way and after the end."""
+    from wheelchair_twin.pipeline.planning.trajectory import DesiredState
+
+    rng = np.random.default_rng(1)
+    for k in range(10):
+        pts = np.cumsum(rng.normal(0.5, 0.4, (5, 2)), axis=0)
+        start = None if k % 2 else DesiredState(0.0, pts[0], np.array([0.3, 0.1]),
+                                                 np.array([0.05, 0.0]))
+        tr = build_trajectory(pts, t0=2.0 + k, start=start, heading=0.3)
+        ts = np.concatenate([[tr.t0 - 1.0], np.arange(tr.t0, tr.t0 + tr.duration + 1.0, 0.07)])
+        expected = np.array([tr.state(t).h for t in ts])
+        np.testing.assert_array_equal(tr.positions(ts), expected)
