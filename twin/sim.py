@@ -11,10 +11,12 @@ from the ground truth that only metrics and tests may read::
     truth = tw.truth()
 
 Physics runs at the model's timestep (2 ms) underneath, in chunks of 10 steps so that the
-person's path, contacts and the encoder window are resolved at 20 ms; the low-level PD
-speed servo lives inside the MJCF (actuators on the u and ω tendons, ``twin.chair``), so
-the chair's response comes from its physics. The laser is cast once per control period
-with ``mujoco.mj_multiRay`` (181 rays ≈ 33 µs), not at every physics step.
+person's path and contacts are resolved at 20 ms (when there is a person, or an obstacle
+within reach of the chair this period; otherwise the period's steps run in two calls),
+and the encoders difference the last 20 ms; the low-level PD speed servo lives inside the
+MJCF (actuators on the u and ω tendons, ``twin.chair``), so the chair's response comes
+from its physics. The laser is cast once per control period with ``mujoco.mj_multiRay``,
+not at every physics step.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from wheelchair_twin.twin.scene import CHAIR_PREFIX, build
 CONTROL_PERIOD = 0.1  # s (paper §III)
 CHUNK_STEPS = 10
 LASER_GROUPS = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)
+NOISE_BLOCK = 64  # scans' worth of range noise drawn at a time (the same numbers)
 CLEARANCE_RADIUS = 3.0  # m: obstacles farther than this from the chair are not measured
 PERSON_YIELD = 0.15  # m: a person does not step closer than this to the chair
 PERSON_SPEED = 1.5  # m/s: a person catches up with its path at most this fast
@@ -97,7 +100,7 @@ class Twin:
         self._geom_code = np.where(self._is_chair_geom, 1, 0).astype(np.int8)
         self._geom_code[self._obstacles] = 2
         self._is_obstacle = self._geom_code == 2
-        self._boxes_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._boxes_cache: np.ndarray | None = None
         # obstacles that move (people, mocap bodies): indices into _obstacles, and the
         # half size of their boxes (bounding sphere + footprint radius + 0.5 m)
         self._moving = np.flatnonzero(m.body_mocapid[m.geom_bodyid[self._obstacles]] >= 0)
@@ -125,6 +128,8 @@ class Twin:
             self.seed = seed
         ss = np.random.SeedSequence(self.seed)
         self._rng_laser, self._rng_drop = (np.random.default_rng(s) for s in ss.spawn(2))
+        self._noise = np.zeros((0, self._dist.size))  # drawn ahead from _rng_laser
+        self._noise_row = 0
         mujoco.mj_resetData(self.model, self.data)
         self._place_people(0.0)
         mujoco.mj_forward(self.model, self.data)
@@ -135,7 +140,7 @@ class Twin:
         self._q_prev = self._wheel_angles()
         self._touching: set[str] = set()
         self._v_prev = self._body_velocity()
-        self._accel = np.zeros(2)
+        self._accel = (0.0, 0.0)
         self.commands = (0.0, 0.0)
         return self.observe()
 
@@ -154,19 +159,22 @@ class Twin:
         touching: set[str] = set()
         chunks = self._steps_per_period // CHUNK_STEPS
         near = self._near_obstacle()
-        people = self.scenario.person is not None
-        for c in range(chunks):
-            if people:
+        if near or self.scenario.person is not None:
+            for c in range(chunks):
                 self._place_people(d.time)
-            if c == chunks - 1:
-                self._q_prev = self._wheel_angles()
+                if c == chunks - 1:
+                    self._q_prev = self._wheel_angles()
+                mujoco.mj_step(self.model, d, CHUNK_STEPS)
+                if near:
+                    touching |= self._contacts()
+        else:  # nothing to do between the chunks: the same steps in two calls
+            mujoco.mj_step(self.model, d, self._steps_per_period - CHUNK_STEPS)
+            self._q_prev = self._wheel_angles()
             mujoco.mj_step(self.model, d, CHUNK_STEPS)
-            if near:
-                touching |= self._contacts()
         self._touching = touching
-        v = self._body_velocity()
-        self._accel = (v - self._v_prev) / CONTROL_PERIOD
-        self._v_prev = v
+        v, (px, py) = self._body_velocity(), self._v_prev
+        self._accel = ((float(v[0]) - px) / CONTROL_PERIOD, (float(v[1]) - py) / CONTROL_PERIOD)
+        self._v_prev = (float(v[0]), float(v[1]))
         return self.observe()
 
     def observe(self) -> Observation:
@@ -183,10 +191,9 @@ class Twin:
         vec = (self._local_dirs @ rot.T).ravel()
         mujoco.mj_multiRay(m, d, d.site_xpos[self._site_laser], vec, LASER_GROUPS, 1, -1,
                            self._geomid, self._dist, None, self._angles.size, nz.max_range)
-        # noise drawn for every beam (one call), then no-returns and returns beyond the
-        # range set to inf
+        # noise for every beam, then no-returns and returns beyond the range set to inf
         if nz.range_sigma > 0:
-            r = self._dist + self._rng_laser.normal(0.0, nz.range_sigma, self._dist.size)
+            r = self._dist + self._range_noise(nz.range_sigma)
         else:
             r = self._dist.copy()
         r[(self._geomid < 0) | (r > nz.max_range)] = np.inf
@@ -278,21 +285,22 @@ class Twin:
         contacts are looked up every 20 ms only when this says they are possible.
         """
         d = self.data
-        x, y = d.geom_xpos[self._footprint][:2]
-        lo, hi = self._obstacle_boxes(d)
-        inside = (lo[:, 0] < x) & (x < hi[:, 0]) & (lo[:, 1] < y) & (y < hi[:, 1])
-        return bool(inside.any())
+        x, y = d.geom_xpos[self._footprint][:2].tolist()
+        # lo < (x, y) < hi as one comparison: (lo, −hi) < (x, y, −x, −y)
+        inside = self._obstacle_boxes(d) < np.array((x, y, -x, -y))
+        return bool(inside.all(axis=1).any())
 
-    def _obstacle_boxes(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """World (x, y) bounds of each obstacle, grown by the footprint radius + 0.5 m;
-        computed once, and each period again for the obstacles that move (people)."""
+    def _obstacle_boxes(self, d: mujoco.MjData) -> np.ndarray:
+        """(n, 4) world bounds (lo_x, lo_y, −hi_x, −hi_y) of each obstacle, grown by the
+        footprint radius + 0.5 m; computed once, and each period again for the obstacles
+        that move (people)."""
         if self._boxes_cache is None:
-            self._boxes_cache = self._boxes(d, self._obstacles)
+            lo, hi = self._boxes(d, self._obstacles)
+            self._boxes_cache = np.hstack((lo, -hi))
         elif self._moving.size:  # people: their bounding spheres' boxes (cheap, safe)
-            lo, hi = self._boxes_cache
             centre = d.geom_xpos[self._obstacles[self._moving], :2]
-            lo[self._moving] = centre - self._moving_half
-            hi[self._moving] = centre + self._moving_half
+            self._boxes_cache[self._moving, :2] = centre - self._moving_half
+            self._boxes_cache[self._moving, 2:] = -(centre + self._moving_half)
         return self._boxes_cache
 
     def _boxes(self, d: mujoco.MjData, geoms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -317,6 +325,17 @@ class Twin:
             return set()
         other = np.where(code[hits][:, 1] == 2, pairs[hits][:, 1], pairs[hits][:, 0])
         return {self.model.geom(int(g)).name for g in other}
+
+    def _range_noise(self, sigma: float) -> np.ndarray:
+        """The next scan's N(0, σ²) range noise, one draw per beam from the laser's
+        stream; drawn ``NOISE_BLOCK`` scans ahead (one call instead of one a scan: the
+        generator fills the block in order, so the numbers are those of one draw per
+        scan)."""
+        if self._noise_row >= len(self._noise):
+            self._noise = self._rng_laser.normal(0.0, sigma, (NOISE_BLOCK, self._dist.size))
+            self._noise_row = 0
+        self._noise_row += 1
+        return self._noise[self._noise_row - 1]
 
     def _wheel_angles(self) -> tuple[float, float]:
         """(right, left) drive-wheel angles (rad)."""

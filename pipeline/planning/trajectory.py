@@ -169,10 +169,11 @@ class _Pieces:
         self._x = np.asarray(pp.x, float)  # the same breakpoints, for :meth:`values`
         self.c = np.asarray(pp.c, float)  # (order, intervals[, 2]), high → low
         self.last = self.c.shape[1] - 1
+        self._coef = np.moveaxis(self.c, 1, 0).tolist()  # per interval, as plain floats
 
     def _interval(self, v: float) -> tuple[list, float]:
         i = min(max(bisect.bisect_right(self.x, v) - 1, 0), self.last)
-        return self.c[:, i].tolist(), v - self.x[i]
+        return self._coef[i], v - self.x[i]
 
     def eval(self, v: float) -> tuple[float, float, float]:
         """(p, p', p'') of a scalar piecewise polynomial at ``v``."""
