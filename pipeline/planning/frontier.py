@@ -32,7 +32,8 @@ Beyond the paper (which stopped the control point at the doorway's midpoint):
   replans. It never pushes through.
 
 NaN beams (dropouts) take the smaller of their nearest valid neighbours (conservative).
-Everything per range is vectorised over the beams; one plan on 181 beams takes ~1–3 ms.
+Everything per range is vectorised over the beams (``plan_ms`` of ``wheelchair-twin bench``
+times one plan).
 """
 
 from __future__ import annotations
