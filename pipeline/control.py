@@ -214,8 +214,8 @@ class _Law:
     K1: tuple[float, float, float, float]  # row-major 2×2
     K2: tuple[float, float, float, float]
     P: tuple[tuple[float, ...], ...]  # 4×4
-    KA1_inv: tuple[tuple[float, ...], ...]  # 6×6, or its diagonal (6,) when diagonal
-    KA2_inv: tuple[tuple[float, ...], ...] | tuple[float, ...]
+    KA1_inv: tuple  # 6×6 as rows, or its diagonal (6 floats) when it is diagonal
+    KA2_inv: tuple  # the same for Con = 2
     floor: tuple[float, float]  # l_1, l_2 of the projection
     reset: tuple[float, float]  # l_i + ζ_i
     S_A: float
