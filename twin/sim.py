@@ -21,6 +21,8 @@ not at every physics step.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 from dataclasses import dataclass
 
@@ -58,11 +60,13 @@ class Twin:
     def __init__(self, scenario: Scenario, seed: int | None = None, *, laser: bool = True):
         self.scenario = scenario
         self.laser_enabled = laser
-        scene = build(scenario)
+        with _scene_garbage_freed():
+            scene = build(scenario)
+            obstacles, people = list(scene.obstacles), list(scene.people)
+            xml, assets = scene.root.to_xml_string(), scene.root.get_assets()
+            del scene
         try:
-            self.model = mujoco.MjModel.from_xml_string(
-                scene.root.to_xml_string(), scene.root.get_assets()
-            )
+            self.model = mujoco.MjModel.from_xml_string(xml, assets)
         except ValueError as exc:
             src = scenario.mjcf or scenario.chair_xml or scenario.source
             raise InputError(src, "mjcf", f"MuJoCo cannot compile the scene: {exc}") from None
@@ -92,7 +96,7 @@ class Twin:
         chair_bodies = [i for i in range(m.nbody) if _descends(m, i, self._body)]
         self._is_chair_geom = np.isin(m.geom_bodyid, chair_bodies)
         self._obstacles = np.array(
-            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in scene.obstacles],
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in obstacles],
             dtype=int,
         )
         # per geom: 1 chair, 2 obstacle, 0 else; a contact pair multiplies to 2 when it is
@@ -107,7 +111,7 @@ class Twin:
         self._moving_half = (m.geom_rbound[self._obstacles[self._moving]]
                              + m.geom_rbound[self._footprint] + 0.5)[:, None]
         self._person_mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p)]
-                              for p in scene.people]
+                              for p in people]
         nz = scenario.noise
         n = nz.beams
         fov = math.radians(nz.fov_deg)
@@ -409,6 +413,27 @@ class Twin:
             wheel_radius=float(numeric("wheel_radius")[0]),
             laser_mount=(float(laser[0]), float(laser[1])),
         )
+
+
+@contextlib.contextmanager
+def _scene_garbage_freed():
+    """Build the MJCF scene with the cyclic collector paused, then free it while young.
+
+    dm_control's MJCF tree is thousands of objects in reference cycles (children and
+    parents), garbage once the model is compiled. Left to the collector, young
+    collections during the build promote it, and every few twins its remains start a
+    full collection of the whole heap (~10⁵ objects: 0.1 s and more, inside whatever
+    runs then). Built with the collector paused, all of it is still in the youngest
+    generation afterwards, and one collection of that generation (a few ms) frees it.
+    """
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
+            gc.collect(0)
 
 
 def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
