@@ -11,17 +11,26 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             the current trajectory keeps half the chair's width (+ half the margin) from
             every return of the new scan and the door estimate moved less than 5 cm, the
             path is kept — each new spline restarts the adaptation at Con = 1 and changes
-            the curvature, which the chair feels as jerk (measured on 40 random rooms:
-            five of them above 5 m/s³ with every replan taken);
+            the curvature, which the chair feels as jerk;
 ``wait``    the planner reports the doorway blocked (a person in it) or something is
             right in front of the chair: brake, keep replanning; after
             ``backoff_after`` s back off slowly by ``backoff_distance`` (a person may be
-            waiting for the chair to make room, or the chair has nosed into a corner),
-            turning towards the doorway as it goes;
-            give up after ``blocked_timeout`` s. The blockage clock runs on through
-            short bursts of tracking: only ``unblocked_after`` s of uninterrupted
-            tracking reset it (a chair stuck against a wall alternates track and wait);
-``done``    the trajectory ended behind the doorway and the chair stopped.
+            waiting for the chair to make room, or the chair has nosed into a wall or a
+            jamb). A back-off, once begun, runs to its end (or for at most twice its
+            nominal time, should the chair not get back); it turns the chair towards
+            the doorway's axis (the line through the doorway along its normal), so that
+            it sets off again lined up with the doorway, and it turns only when the
+            footprint check finds the turning footprint free — otherwise it backs
+            straight, never swinging the chair's front or rear into what the laser sees
+            (inside a doorway: the jambs). Give up after ``blocked_timeout`` s. The
+            blockage clock runs on through short bursts of tracking: only
+            ``unblocked_after`` s of uninterrupted tracking reset it (a chair stuck
+            against a wall alternates track and wait);
+``done``    the trajectory ended behind the doorway and the chair stopped (or the
+            search found no doorway, or the blockage outlasted ``blocked_timeout``).
+
+The phases are :class:`Phase` members: strings with these values, so samples, JSON,
+views and sweep rows read them as before.
 
 :func:`wheelchair_twin.pipeline.evaluation.run.run_scenario` runs it against the twin and
 judges the run.
@@ -30,11 +39,13 @@ judges the run.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
 
 import numpy as np
 
-from wheelchair_twin.pipeline.control import AdaptiveController, Gains, Reference
+from wheelchair_twin.pipeline.control import AdaptiveController, Gains, J_matrix, Reference
+from wheelchair_twin.pipeline.geometry import any_within, points_to_parent, wrap
 from wheelchair_twin.pipeline.perception.doorway import DoorParams, Doorway, detect
 from wheelchair_twin.pipeline.perception.features import FeatureParams, Features, extract
 from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
@@ -45,9 +56,22 @@ from wheelchair_twin.twin.observation import Observation, Scan
 DT = 0.1
 
 
+class Phase(StrEnum):
+    """The loop's phase (module doc); a ``str`` whose value is its lower-case name."""
+
+    SEARCH = "search"
+    TRACK = "track"
+    WAIT = "wait"
+    DONE = "done"
+
+
 @dataclass
 class LoopConfig:
-    """Settings of the whole pipeline (each stage's own dataclass inside)."""
+    """Settings of the whole pipeline (each stage's own dataclass inside).
+
+    The chair's build (control point, width) is not set here: :class:`DoorCrossing`
+    reads it from the chair and leaves the config it is given unchanged.
+    """
 
     gains: Gains = field(default_factory=Gains)
     limits: Limits = field(default_factory=Limits)
@@ -68,6 +92,7 @@ class LoopConfig:
     backoff_distance: float = 0.4  # m it backs off (once per blockage)
     backoff_speed: float = 0.12  # m/s
     backoff_turn_rate: float = 0.3  # rad/s at most, turning towards the door while backing
+    backoff_aim: float = 1.0  # m: the back-off faces the doorway's axis this far ahead
     unblocked_after: float = 1.0  # s of uninterrupted tracking that end a blockage
     keep_clear_paths: bool = True  # at a node, keep the current path if still free
     door_moved_tol: float = 0.05  # m: a door estimate moved more than this forces a replan
@@ -78,7 +103,7 @@ class Snapshot:
     """What the pipeline believes after a step (for views, plots and metrics)."""
 
     t: float
-    phase: str
+    phase: Phase
     pose: np.ndarray | None  # axle (x, y, ψ), global frame
     pose_cov: np.ndarray | None
     door: np.ndarray | None
@@ -94,14 +119,16 @@ class DoorCrossing:
     def __init__(self, chair, config: LoopConfig | None = None) -> None:
         self.chair = chair
         self.config = cfg = config or LoopConfig()
-        cfg.planner.a = chair.control_point
-        cfg.planner.chair_width = chair.width
-        cfg.door = DoorParams(**{**cfg.door.__dict__, "chair_width": chair.width})
-        self.planner = FrontierPlanner(cfg.planner, cfg.limits)
+        # the stages' parameters completed with this chair's build (copies: the caller's
+        # config is left as it was, and may be shared between runs)
+        self.planner_params = replace(cfg.planner, a=chair.control_point,
+                                      chair_width=chair.width)
+        self.door_params = replace(cfg.door, chair_width=chair.width)
+        self.planner = FrontierPlanner(self.planner_params, cfg.limits)
         self.controller = AdaptiveController(cfg.gains, a=chair.control_point)
         self.controller.adapt = cfg.adapt
         self.localizer = self._make_localizer()
-        self.phase = "search"
+        self.phase = Phase.SEARCH
         self.path: Path | None = None
         self.plans: list[Path] = []
         self.features: Features | None = None
@@ -112,11 +139,13 @@ class DoorCrossing:
         self._searched = 0.0
         self._last_cmd = (0.0, 0.0)
         self._door_normal: np.ndarray | None = None
-        self._ticks: np.ndarray | None = None
+        self._ticks: list[int] | None = None
         self._planned_door: np.ndarray | None = None
         self._kept = 0
         self._backed = 0.0
+        self._backoff_since: float | None = None  # start of the back-off under way
         self._tracking_since = 0.0
+        self._ref: tuple | None = None  # (trajectory, t, its state at t), see _desired
 
     def _make_localizer(self):
         if self.config.localization == "odometry":
@@ -131,7 +160,8 @@ class DoorCrossing:
         return self.detected_at is not None
 
     def pose_h(self) -> np.ndarray:
-        x, y, psi = self.localizer.pose
+        """(x, y, ψ) of the control point h, ``a`` ahead of the estimated axle pose."""
+        x, y, psi = np.asarray(self.localizer.pose, float).tolist()
         a = self.chair.control_point
         return np.array([x + a * math.cos(psi), y + a * math.sin(psi), psi])
 
@@ -144,7 +174,8 @@ class DoorCrossing:
             np.asarray(self.localizer.pose_cov).copy() if started else None,
             np.asarray(self.localizer.door).copy() if started else None,
             np.asarray(self.localizer.door_cov).copy() if started else None,
-            traj.state(t).h if (traj is not None and self.phase == "track") else None,
+            self._desired(traj, t).h if (traj is not None and self.phase == Phase.TRACK)
+            else None,
             self.controller.mode, self.controller.theta_hat.copy(),
         )
 
@@ -161,7 +192,7 @@ class DoorCrossing:
             uses_commands = cfg.localization == "slam" and cfg.slam_odometry == "command"
             self.localizer.predict(*(self._last_cmd if uses_commands else period_uw), DT)
         feats = extract(scan, cfg.features) if scan is not None else None
-        door = detect(scan, feats, cfg.door) if feats is not None else None
+        door = detect(scan, feats, self.door_params) if feats is not None else None
         self.features, self.doorway = feats, door
         if not self.started:
             if door is None:
@@ -169,17 +200,20 @@ class DoorCrossing:
             self.localizer.start(feats, door)
             self.detected_at = t
             self._door_normal = np.asarray(door.normal, float)
-            self.phase = "track"
+            self.phase = Phase.TRACK
         else:
             self.localizer.update(feats, door)
-        if self.phase == "done":
+        if self.phase == Phase.DONE:
             return self._command(0.0, 0.0)
         pose_h = self.pose_h()
         door_g = np.asarray(self.localizer.door, float)
         normal_g = self._door_normal  # the global frame is the chair frame at detection
-        to_door = float((pose_h[:2] - door_g) @ normal_g)  # < 0 before the door line
-        dist = float(np.hypot(*(pose_h[:2] - door_g)))
+        (hx, hy, _), (gx, gy), (nx, ny) = pose_h.tolist(), door_g.tolist(), normal_g.tolist()
+        to_door = (hx - gx) * nx + (hy - gy) * ny  # < 0 before the door line
+        dist = math.hypot(hx - gx, hy - gy)
 
+        if self._backoff_since is not None:  # a back-off runs to its end (module doc)
+            return self._wait(t, "backing off", scan)
         obstacle = scan is not None and self._path_obstructed(scan, enc.u, enc.w)
         need_plan = self.path is None or self.path.blocked or self.path.trajectory is None
         if not need_plan and dist > cfg.stop_replanning_within and to_door < 0:
@@ -188,7 +222,7 @@ class DoorCrossing:
         # new trajectory never starts against the chair's own motion (e.g. backing off)
         at_rest = (abs(enc.u) < 0.03 and abs(enc.w) < 0.05 and abs(self._last_cmd[0]) < 0.02
                    and abs(self._last_cmd[1]) < 0.05)
-        settled = (self.phase == "track" and self.path is not None) or at_rest
+        settled = (self.phase == Phase.TRACK and self.path is not None) or at_rest
         if need_plan and scan is not None and settled and (
                 dist > cfg.stop_replanning_within or self.path is None or self.path.blocked):
             self._plan(scan, pose_h, door_g, normal_g, t)
@@ -201,24 +235,30 @@ class DoorCrossing:
         if obstacle or self.path is None or self.path.blocked:
             reason = "obstacle ahead" if obstacle else (
                 self.path.reason if self.path is not None else "stopping")
-            return self._wait(t, reason)
-        if self.phase != "track":
+            return self._wait(t, reason, scan)
+        if self.phase != Phase.TRACK:
             self._tracking_since = t
         if t - self._tracking_since >= cfg.unblocked_after:
             # tracked long enough: the blockage is over (brief bursts of tracking between
             # stops, e.g. nosing into a corner again and again, do not reset the clock)
             self.blocked_since = None
             self._backed = 0.0
-        self.phase = "track"
+        self.phase = Phase.TRACK
         traj = self.path.trajectory
-        ref = traj.state(t)
+        ref = self._desired(traj, t)
         if traj.done(t) and abs(enc.u) < 0.03 and to_door > 0:
-            self.phase = "done"
+            self.phase = Phase.DONE
             self.result = "crossed"
             return self._command(0.0, 0.0)
         u_ref, w_ref = self.controller.command(t, pose_h, enc.u, enc.w,
                                                Reference(ref.h, ref.dh, ref.ddh), DT)
         return self._command(u_ref, w_ref)
+
+    def _desired(self, traj, t: float) -> DesiredState:
+        """``traj.state(t)``, kept for the snapshot of the same step."""
+        if self._ref is None or self._ref[0] is not traj or self._ref[1] != t:
+            self._ref = (traj, t, traj.state(t))
+        return self._ref[2]
 
     def _period_velocity(self, enc) -> tuple[float, float]:
         """(u, ω) averaged over the last control period, from the change of the ticks.
@@ -226,22 +266,20 @@ class DoorCrossing:
         The encoders' own ``u``, ``w`` are differenced over a short window (the
         controller wants them fresh); dead reckoning over 0.1 s wants the average.
         """
-        prev, self._ticks = self._ticks, np.asarray(enc.ticks)
+        prev, self._ticks = self._ticks, np.asarray(enc.ticks).tolist()
         if prev is None:
             return enc.u, enc.w
-        dphi = (self._ticks - prev) * (2 * math.pi / enc.ticks_per_rev)
+        k = 2 * math.pi / enc.ticks_per_rev
+        dr, dl = (self._ticks[0] - prev[0]) * k, (self._ticks[1] - prev[1]) * k
         r, d = self.chair.wheel_radius, self.chair.track
-        return (float(r * (dphi[0] + dphi[1]) / (2 * DT)),
-                float(r * (dphi[0] - dphi[1]) / (d * DT)))
+        return r * (dr + dl) / (2 * DT), r * (dr - dl) / (d * DT)
 
     def _plan(self, scan: Scan, pose_h, door_g, normal_g, t: float) -> None:
         moving = self.path is not None and self.path.trajectory is not None and \
-            not self.path.blocked and self.phase == "track"
+            not self.path.blocked and self.phase == Phase.TRACK
         if moving:
             start = self.path.trajectory.state(t)
         elif self._measured[0] > 0.05:  # after a stop: as the chair moves now
-            from wheelchair_twin.pipeline.control import J_matrix
-
             start = DesiredState(t, pose_h[:2].copy(), J_matrix(pose_h[2], self.chair.control_point)
                                  @ np.array(self._measured), np.zeros(2))
         else:  # at rest (or creeping back): start at rest, along the heading
@@ -269,22 +307,18 @@ class DoorCrossing:
         cfg = self.config
         h = pose_h[:2]
         n = np.asarray(normal_g, float)
-        pts = [door_g + k * n for k in (-0.4, -0.2, 0.0, 0.4, 0.8, cfg.planner.beyond)]
+        beyond = self.planner_params.beyond
+        pts = [door_g + k * n for k in (-0.4, -0.2, 0.0, 0.4, 0.8, beyond)]
         pts = [p for p in pts if (p - h) @ n > 0.15] or [h + 0.3 * n]
         nodes = np.array(pts)
         path = Path(nodes, int(np.argmin(np.hypot(*(nodes - door_g).T))), door_g.copy(), n)
         traj = build_trajectory(np.vstack([h, nodes]), cfg.limits, t0=t, start=start,
                                 heading=pose_h[2], slow_points=door_g[None, :])
-        c, s = math.cos(self.localizer.pose[2]), math.sin(self.localizer.pose[2])
-        scan_pts = self.localizer.pose[:2] + (scan.points() + np.asarray(scan.mount)) @ \
-            np.array([[c, s], [-s, c]])
+        scan_pts = self._scan_global(scan)
         ss = np.linspace(0.0, traj.spline.x[-1], max(10, int(traj.length / 0.05)))
-        line = traj.spline(ss)
-        if len(scan_pts):
-            d2 = ((line[:, None, :] - scan_pts[None, :, :]) ** 2).sum(-1).min(axis=1)
-            if np.any(d2 < (self.chair.width / 2) ** 2):
-                path.blocked, path.reason = True, "doorway not clear (final approach)"
-                return path
+        if any_within(traj.spline(ss), scan_pts, self.chair.width / 2):
+            path.blocked, path.reason = True, "doorway not clear (final approach)"
+            return path
         path.trajectory = traj
         return path
 
@@ -300,14 +334,13 @@ class DoorCrossing:
         ts = np.arange(t, traj.t0 + traj.duration, 0.2)
         if ts.size == 0:
             return True
-        ahead = np.array([traj.state(tt).h for tt in ts])
-        pose = self.localizer.pose
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        pts = pose[:2] + (scan.points() + np.asarray(scan.mount)) @ np.array([[c, s], [-s, c]])
-        if len(pts) == 0:
-            return True
-        d2 = ((ahead[:, None, :] - pts[None, :, :]) ** 2).sum(-1).min(axis=1)
-        return bool(np.all(d2 >= (self.chair.width / 2 + cfg.planner.margin / 2) ** 2))
+        ahead = traj.positions(ts)
+        clear = self.chair.width / 2 + self.planner_params.margin / 2
+        return not any_within(ahead, self._scan_global(scan), clear)
+
+    def _scan_global(self, scan: Scan) -> np.ndarray:
+        """(k, 2) laser returns in the global (SLAM) frame, placed with the pose estimate."""
+        return points_to_parent(self.localizer.pose, scan.points() + np.asarray(scan.mount))
 
     def _path_obstructed(self, scan: Scan, u: float, w: float) -> bool:
         """Is a laser return inside the footprint now or where it will be in ``lookahead``?
@@ -316,13 +349,24 @@ class DoorCrossing:
         then moved along the measured (u, ω) for ``lookahead`` seconds at 0.25 s steps. A
         return inside means brake: the planner checked its spline on an older scan, and
         people move.
+
+        Only the returns that could be inside are checked: a footprint moved by d and
+        turned by Δψ has no point farther from the laser than ρ + |d| + |m| |Δψ| (ρ: its
+        farthest corner from the laser, m the laser's mount, |d| ≤ |u| t, |Δψ| = |ω| t),
+        so returns beyond that range are left out without being placed.
         """
         cfg = self.config
-        pts = scan.points() + np.asarray(scan.mount)  # chair frame at the current pose
-        if len(pts) == 0:
-            return False
+        mx, my = (float(v) for v in scan.mount)
         rear, front = -self.chair.footprint[0], self.chair.footprint[1]
         half = self.chair.width / 2 + cfg.footprint_margin
+        back, ahead = -rear - cfg.footprint_margin, front + cfg.footprint_margin
+        rho = max(math.hypot(x - mx, y - my) for x in (back, ahead) for y in (-half, half))
+        reach = rho + (abs(u) + math.hypot(mx, my) * abs(w)) * cfg.lookahead + 1e-6
+        near = np.flatnonzero(scan.ranges < reach)  # nan (dropouts) and inf compare False
+        if near.size == 0:
+            return False
+        r, a = scan.ranges[near], scan.angles[near]
+        pts = np.column_stack((r * np.cos(a) + mx, r * np.sin(a) + my))  # chair frame now
         tau = np.arange(0.0, cfg.lookahead + 1e-9, 0.25)
         dpsi = w * tau
         if abs(w) > 1e-6:
@@ -339,18 +383,18 @@ class DoorCrossing:
         return bool(inside.any())
 
     def _search(self) -> tuple[float, float]:
-        self.phase = "search"
+        self.phase = Phase.SEARCH
         self._searched += self.config.search_turn_rate * DT
         if self._searched > 2 * math.pi:
             self.result = "no door"
-            self.phase = "done"
+            self.phase = Phase.DONE
             return self._command(0.0, 0.0)
         return self._command(0.0, self.config.search_turn_rate)
 
-    def _wait(self, t: float, reason: str) -> tuple[float, float]:
+    def _wait(self, t: float, reason: str, scan: Scan | None) -> tuple[float, float]:
         """Stop and wait: gently (``stop_decel``) for a blocked doorway, at once for an
-        obstacle in the footprint's way."""
-        self.phase = "wait"
+        obstacle in the footprint's way; back off after ``backoff_after`` s (module doc)."""
+        self.phase = Phase.WAIT
         urgent = reason == "obstacle ahead"
         if urgent:
             self.path = None
@@ -358,15 +402,23 @@ class DoorCrossing:
             self.blocked_since = t
         if t - self.blocked_since > self.config.blocked_timeout:
             self.result = "blocked"
-            self.phase = "done"
+            self.phase = Phase.DONE
         cfg = self.config
         waited = t - self.blocked_since
         du = cfg.stop_decel * DT
         u_last, w_last = self._last_cmd
-        if waited > cfg.backoff_after and self._backed < cfg.backoff_distance:
+        if self._backoff_since is None and waited > cfg.backoff_after and \
+                self._backed < cfg.backoff_distance:
             # make room: someone may be waiting for the chair as it waits for them
-            self._backed += abs(self._measured[0]) * DT
-            return self._command(max(-cfg.backoff_speed, u_last - du), self._backoff_turn())
+            self._backoff_since = t
+        if self._backoff_since is not None:
+            longest = 2.0 * cfg.backoff_distance / cfg.backoff_speed
+            if self._backed < cfg.backoff_distance and t - self._backoff_since < longest:
+                self._backed += abs(self._measured[0]) * DT
+                u = max(-cfg.backoff_speed, u_last - du)
+                return self._command(u, self._backoff_turn(scan, u))
+            self._backoff_since = None  # backed off: come to rest (below), then replan
+            self._backed = max(self._backed, cfg.backoff_distance)
         if urgent:
             return self._command(0.0, 0.0)
         if u_last < 0.0:  # ending a back-off: ease out of it
@@ -375,16 +427,28 @@ class DoorCrossing:
         w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
         return self._command(u, w)
 
-    def _backoff_turn(self) -> float:
-        """Yaw rate while backing off: turn towards the doorway (SLAM estimate), so that a
-        chair that nosed into a wall next to the door faces it when it sets off again."""
+    def _backoff_turn(self, scan: Scan | None, u: float) -> float:
+        """Yaw rate while backing off at ``u``: towards the doorway's axis.
+
+        The aim is the point of the axis (SLAM estimates of the doorway and its normal)
+        ``backoff_aim`` ahead of the axle's foot on it; turning to face it lines the
+        chair up with the doorway — far before the doorway that is facing the doorway,
+        inside it, keeping straight. The turn is taken only if the footprint, moved
+        along (u, ω) for ``lookahead`` s, stays free of the scan's returns; else 0.
+        """
         if not self.started:
             return 0.0
         x, y, psi = (float(v) for v in self.localizer.pose)
-        dx, dy = (float(v) for v in np.asarray(self.localizer.door) - (x, y))
-        err = math.remainder(math.atan2(dy, dx) - psi, 2 * math.pi)
+        door = np.asarray(self.localizer.door, float)
+        n = self._door_normal
+        along = float((np.array([x, y]) - door) @ n)
+        aim = door + (along + self.config.backoff_aim) * n
+        err = wrap(math.atan2(aim[1] - y, aim[0] - x) - psi)
         rate = self.config.backoff_turn_rate
-        return min(max(err, -rate), rate)
+        w = min(max(err, -rate), rate)
+        if w != 0.0 and scan is not None and self._path_obstructed(scan, u, w):
+            return 0.0
+        return w
 
     def _command(self, u_ref: float, w_ref: float) -> tuple[float, float]:
         self._last_cmd = (float(u_ref), float(w_ref))

@@ -11,14 +11,18 @@ from the ground truth that only metrics and tests may read::
     truth = tw.truth()
 
 Physics runs at the model's timestep (2 ms) underneath, in chunks of 10 steps so that the
-person's path, contacts and the encoder window are resolved at 20 ms; the low-level PD
-speed servo lives inside the MJCF (actuators on the u and ω tendons, ``twin.chair``), so
-the chair's response comes from its physics. The laser is cast once per control period
-with ``mujoco.mj_multiRay`` (181 rays ≈ 33 µs), not at every physics step.
+person's path and contacts are resolved at 20 ms (when there is a person, or an obstacle
+within reach of the chair this period; otherwise the period's steps run in two calls),
+and the encoders difference the last 20 ms; the low-level PD speed servo lives inside the
+MJCF (actuators on the u and ω tendons, ``twin.chair``), so the chair's response comes
+from its physics. The laser is cast once per control period with ``mujoco.mj_multiRay``,
+not at every physics step.
 """
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 from dataclasses import dataclass
 
@@ -33,6 +37,7 @@ from wheelchair_twin.twin.scene import CHAIR_PREFIX, build
 CONTROL_PERIOD = 0.1  # s (paper §III)
 CHUNK_STEPS = 10
 LASER_GROUPS = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)
+NOISE_BLOCK = 64  # scans' worth of range noise drawn at a time (the same numbers)
 CLEARANCE_RADIUS = 3.0  # m: obstacles farther than this from the chair are not measured
 PERSON_YIELD = 0.15  # m: a person does not step closer than this to the chair
 PERSON_SPEED = 1.5  # m/s: a person catches up with its path at most this fast
@@ -56,11 +61,13 @@ class Twin:
     def __init__(self, scenario: Scenario, seed: int | None = None, *, laser: bool = True):
         self.scenario = scenario
         self.laser_enabled = laser
-        scene = build(scenario)
+        with _scene_garbage_freed():
+            scene = build(scenario)
+            obstacles, people = list(scene.obstacles), list(scene.people)
+            xml, assets = scene.root.to_xml_string(), scene.root.get_assets()
+            del scene
         try:
-            self.model = mujoco.MjModel.from_xml_string(
-                scene.root.to_xml_string(), scene.root.get_assets()
-            )
+            self.model = mujoco.MjModel.from_xml_string(xml, assets)
         except ValueError as exc:
             src = scenario.mjcf or scenario.chair_xml or scenario.source
             raise InputError(src, "mjcf", f"MuJoCo cannot compile the scene: {exc}") from None
@@ -75,7 +82,7 @@ class Twin:
         self._site_h = name(mujoco.mjtObj.mjOBJ_SITE, "h")
         self._site_laser = name(mujoco.mjtObj.mjOBJ_SITE, "laser")
         self._footprint = name(mujoco.mjtObj.mjOBJ_GEOM, "footprint")
-        self._wheel_q = [m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, f"wheel_{s}")]
+        self._wheel_q = [int(m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, f"wheel_{s}")])
                          for s in ("right", "left")]
         self._act = [name(mujoco.mjtObj.mjOBJ_ACTUATOR, "u_ref"),
                      name(mujoco.mjtObj.mjOBJ_ACTUATOR, "w_ref")]
@@ -90,25 +97,27 @@ class Twin:
         chair_bodies = [i for i in range(m.nbody) if _descends(m, i, self._body)]
         self._is_chair_geom = np.isin(m.geom_bodyid, chair_bodies)
         self._obstacles = np.array(
-            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in scene.obstacles],
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in obstacles],
             dtype=int,
         )
         # per geom: 1 chair, 2 obstacle, 0 else; a contact pair multiplies to 2 when it is
         # chair against obstacle
         self._geom_code = np.where(self._is_chair_geom, 1, 0).astype(np.int8)
         self._geom_code[self._obstacles] = 2
-        self._boxes_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._is_obstacle = self._geom_code == 2
+        self._boxes_cache: np.ndarray | None = None
         # obstacles that move (people, mocap bodies): indices into _obstacles, and the
         # half size of their boxes (bounding sphere + footprint radius + 0.5 m)
         self._moving = np.flatnonzero(m.body_mocapid[m.geom_bodyid[self._obstacles]] >= 0)
         self._moving_half = (m.geom_rbound[self._obstacles[self._moving]]
                              + m.geom_rbound[self._footprint] + 0.5)[:, None]
         self._person_mocap = [m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p)]
-                              for p in scene.people]
+                              for p in people]
         nz = scenario.noise
         n = nz.beams
         fov = math.radians(nz.fov_deg)
         self._angles = np.linspace(-fov / 2, fov / 2, n) if n > 1 else np.zeros(1)
+        self._angles.setflags(write=False)  # shared by every scan
         self._local_dirs = np.column_stack(
             (np.cos(self._angles), np.sin(self._angles), np.zeros(n))
         )
@@ -124,6 +133,8 @@ class Twin:
             self.seed = seed
         ss = np.random.SeedSequence(self.seed)
         self._rng_laser, self._rng_drop = (np.random.default_rng(s) for s in ss.spawn(2))
+        self._noise = np.zeros((0, self._dist.size))  # drawn ahead from _rng_laser
+        self._noise_row = 0
         mujoco.mj_resetData(self.model, self.data)
         self._place_people(0.0)
         mujoco.mj_forward(self.model, self.data)
@@ -131,10 +142,10 @@ class Twin:
         for _ in range(50):
             mujoco.mj_step(self.model, self.data, CHUNK_STEPS)
         self.data.time = 0.0
-        self._q_prev = self.data.qpos[self._wheel_q].copy()
+        self._q_prev = self._wheel_angles()
         self._touching: set[str] = set()
         self._v_prev = self._body_velocity()
-        self._accel = np.zeros(2)
+        self._accel = (0.0, 0.0)
         self.commands = (0.0, 0.0)
         return self.observe()
 
@@ -153,17 +164,22 @@ class Twin:
         touching: set[str] = set()
         chunks = self._steps_per_period // CHUNK_STEPS
         near = self._near_obstacle()
-        for c in range(chunks):
-            self._place_people(d.time)
-            if c == chunks - 1:
-                self._q_prev = d.qpos[self._wheel_q].copy()
+        if near or self.scenario.person is not None:
+            for c in range(chunks):
+                self._place_people(d.time)
+                if c == chunks - 1:
+                    self._q_prev = self._wheel_angles()
+                mujoco.mj_step(self.model, d, CHUNK_STEPS)
+                if near:
+                    touching |= self._contacts()
+        else:  # nothing to do between the chunks: the same steps in two calls
+            mujoco.mj_step(self.model, d, self._steps_per_period - CHUNK_STEPS)
+            self._q_prev = self._wheel_angles()
             mujoco.mj_step(self.model, d, CHUNK_STEPS)
-            if near:
-                touching |= self._contacts()
         self._touching = touching
-        v = self._body_velocity()
-        self._accel = (v - self._v_prev) / CONTROL_PERIOD
-        self._v_prev = v
+        v, (px, py) = self._body_velocity(), self._v_prev
+        self._accel = ((float(v[0]) - px) / CONTROL_PERIOD, (float(v[1]) - py) / CONTROL_PERIOD)
+        self._v_prev = (float(v[0]), float(v[1]))
         return self.observe()
 
     def observe(self) -> Observation:
@@ -180,22 +196,21 @@ class Twin:
         vec = (self._local_dirs @ rot.T).ravel()
         mujoco.mj_multiRay(m, d, d.site_xpos[self._site_laser], vec, LASER_GROUPS, 1, -1,
                            self._geomid, self._dist, None, self._angles.size, nz.max_range)
-        # noise drawn for every beam (one call), then no-returns and returns beyond the
-        # range set to inf
+        # noise for every beam, then no-returns and returns beyond the range set to inf
         if nz.range_sigma > 0:
-            r = self._dist + self._rng_laser.normal(0.0, nz.range_sigma, self._dist.size)
+            r = self._dist + self._range_noise(nz.range_sigma)
         else:
             r = self._dist.copy()
         r[(self._geomid < 0) | (r > nz.max_range)] = np.inf
         if nz.dropout > 0:
             r[self._rng_drop.random(r.size) < nz.dropout] = np.nan
-        return Scan(self.time, r, self._angles.copy(), nz.max_range, self.chair.laser_mount)
+        return Scan(self.time, r, self._angles, nz.max_range, self.chair.laser_mount)
 
     def encoders(self) -> Encoders:
         """Quantised wheel ticks and the speeds differenced over the last 20 ms chunk."""
         tpr = self.scenario.noise.encoder_ticks
         k = tpr / (2 * math.pi)
-        (qr, ql), (pr, pl) = self.data.qpos[self._wheel_q].tolist(), self._q_prev.tolist()
+        (qr, ql), (pr, pl) = self._wheel_angles(), self._q_prev
         tr, tl = math.floor(qr * k), math.floor(ql * k)
         window = CHUNK_STEPS * self.model.opt.timestep
         dr = (tr - math.floor(pr * k)) / k / window  # wheel rates from the tick counts
@@ -275,21 +290,22 @@ class Twin:
         contacts are looked up every 20 ms only when this says they are possible.
         """
         d = self.data
-        x, y = d.geom_xpos[self._footprint][:2]
-        lo, hi = self._obstacle_boxes(d)
-        inside = (lo[:, 0] < x) & (x < hi[:, 0]) & (lo[:, 1] < y) & (y < hi[:, 1])
-        return bool(inside.any())
+        x, y = d.geom_xpos[self._footprint][:2].tolist()
+        # lo < (x, y) < hi as one comparison: (lo, −hi) < (x, y, −x, −y)
+        inside = self._obstacle_boxes(d) < np.array((x, y, -x, -y))
+        return bool(inside.all(axis=1).any())
 
-    def _obstacle_boxes(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """World (x, y) bounds of each obstacle, grown by the footprint radius + 0.5 m;
-        computed once, and each period again for the obstacles that move (people)."""
+    def _obstacle_boxes(self, d: mujoco.MjData) -> np.ndarray:
+        """(n, 4) world bounds (lo_x, lo_y, −hi_x, −hi_y) of each obstacle, grown by the
+        footprint radius + 0.5 m; computed once, and each period again for the obstacles
+        that move (people)."""
         if self._boxes_cache is None:
-            self._boxes_cache = self._boxes(d, self._obstacles)
+            lo, hi = self._boxes(d, self._obstacles)
+            self._boxes_cache = np.hstack((lo, -hi))
         elif self._moving.size:  # people: their bounding spheres' boxes (cheap, safe)
-            lo, hi = self._boxes_cache
             centre = d.geom_xpos[self._obstacles[self._moving], :2]
-            lo[self._moving] = centre - self._moving_half
-            hi[self._moving] = centre + self._moving_half
+            self._boxes_cache[self._moving, :2] = centre - self._moving_half
+            self._boxes_cache[self._moving, 2:] = -(centre + self._moving_half)
         return self._boxes_cache
 
     def _boxes(self, d: mujoco.MjData, geoms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -306,12 +322,30 @@ class Twin:
         if d.ncon == 0:
             return set()
         pairs = d.contact.geom[: d.ncon]
+        if not self._is_obstacle[pairs].any():  # the usual case: wheels on the floor
+            return set()
         code = self._geom_code[pairs]
         hits = code[:, 0] * code[:, 1] == 2
         if not hits.any():
             return set()
         other = np.where(code[hits][:, 1] == 2, pairs[hits][:, 1], pairs[hits][:, 0])
         return {self.model.geom(int(g)).name for g in other}
+
+    def _range_noise(self, sigma: float) -> np.ndarray:
+        """The next scan's N(0, σ²) range noise, one draw per beam from the laser's
+        stream; drawn ``NOISE_BLOCK`` scans ahead (one call instead of one a scan: the
+        generator fills the block in order, so the numbers are those of one draw per
+        scan)."""
+        if self._noise_row >= len(self._noise):
+            self._noise = self._rng_laser.normal(0.0, sigma, (NOISE_BLOCK, self._dist.size))
+            self._noise_row = 0
+        self._noise_row += 1
+        return self._noise[self._noise_row - 1]
+
+    def _wheel_angles(self) -> tuple[float, float]:
+        """(right, left) drive-wheel angles (rad)."""
+        q = self.data.qpos
+        return float(q[self._wheel_q[0]]), float(q[self._wheel_q[1]])
 
     def _body_velocity(self) -> np.ndarray:
         """World-frame linear velocity (x, y) of the axle centre."""
@@ -380,6 +414,27 @@ class Twin:
             wheel_radius=float(numeric("wheel_radius")[0]),
             laser_mount=(float(laser[0]), float(laser[1])),
         )
+
+
+@contextlib.contextmanager
+def _scene_garbage_freed():
+    """Build the MJCF scene with the cyclic collector paused, then free it while young.
+
+    dm_control's MJCF tree is thousands of objects in reference cycles (children and
+    parents), garbage once the model is compiled. Left to the collector, young
+    collections during the build promote it, and every few twins its remains start a
+    full collection of the whole heap (~10⁵ objects: 0.1 s and more, inside whatever
+    runs then). Built with the collector paused, all of it is still in the youngest
+    generation afterwards, and one collection of that generation (a few ms) frees it.
+    """
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
+            gc.collect(0)
 
 
 def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:

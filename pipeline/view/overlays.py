@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wheelchair_twin.pipeline.geometry import compose, points_to_parent
+
 with warnings.catch_warnings():  # meshcat imports zmq.eventloop.ioloop (deprecated)
     warnings.simplefilter("ignore", DeprecationWarning)
     import meshcat.geometry as mg
@@ -88,12 +90,6 @@ def quat_matrix(pose7: np.ndarray) -> np.ndarray:
     return out
 
 
-def _to_world(frame: np.ndarray, pts) -> np.ndarray:
-    c, s = math.cos(frame[2]), math.sin(frame[2])
-    pts = np.asarray(pts, float).reshape(-1, 2)
-    return frame[:2] + pts @ np.array([[c, s], [-s, c]])
-
-
 _CIRCLE = np.linspace(0, 2 * np.pi, 24, endpoint=False)
 _CIRCLE_IDX = np.stack((np.arange(24), np.roll(np.arange(24), -1)), axis=1).ravel()
 
@@ -141,11 +137,11 @@ def slam_world(raw: dict, frame: np.ndarray) -> dict:
     """The SLAM map in the world: walls, corners, door, 2-σ ellipses (segments), pose."""
     c, s = math.cos(frame[2]), math.sin(frame[2])
     R = np.array([[c, -s], [s, c]])
-    walls = _to_world(frame, raw["segments"].reshape(-1, 2)).reshape(-1, 2, 2)
-    corners = _to_world(frame, raw["corners"])
-    door = _to_world(frame, raw["door"])[0]
+    walls = points_to_parent(frame, raw["segments"].reshape(-1, 2)).reshape(-1, 2, 2)
+    corners = points_to_parent(frame, raw["corners"])
+    door = points_to_parent(frame, raw["door"])[0]
     pose_g = raw["pose"]
-    pose_w = _to_world(frame, pose_g[:2])[0]
+    pose_w = points_to_parent(frame, pose_g[:2])[0]
     means = [door[None], pose_w[None]]
     covs = [raw["door_cov"][None], raw["pose_cov"][None, :2, :2]]
     if len(raw["corner_covs"]) == len(corners) and len(corners):
@@ -157,6 +153,51 @@ def slam_world(raw: dict, frame: np.ndarray) -> dict:
         "ellipses": ellipses(np.concatenate(means), covs_w),
         "pose": np.array([*pose_w, frame[2] + pose_g[2]]),
     }
+
+
+SLAM_KEYS = ("walls", "corners", "door", "ellipses")
+_ELLIPSE_POINTS = _CIRCLE_IDX.size  # vertices of one drawn ellipse (24 segments)
+
+
+def slam_series(raws: list[dict | None], frame: np.ndarray) -> dict[str, tuple]:
+    """:func:`slam_world` of many steps at once (a recording's whole run).
+
+    Per key of :data:`SLAM_KEYS`: the world points of every step one after the other,
+    (N, 2), and how many of them each step has (0 for a step without a SLAM state).
+    Every step's points are transformed in one go, and all ellipses drawn in one call.
+    """
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in SLAM_KEYS}
+    counts: dict[str, list[int]] = {k: [] for k in SLAM_KEYS}
+    means, covs = [], []
+    for raw in raws:
+        if raw is None:
+            for k in SLAM_KEYS:
+                counts[k].append(0)
+            continue
+        door = raw["door"].reshape(1, 2)
+        corners = raw["corners"]
+        for k, pts in (("walls", raw["segments"].reshape(-1, 2)), ("corners", corners),
+                       ("door", door)):
+            parts[k].append(pts)
+            counts[k].append(len(pts))
+        step_means = [door, raw["pose"][None, :2]]
+        step_covs = [raw["door_cov"][None], raw["pose_cov"][None, :2, :2]]
+        if len(raw["corner_covs"]) == len(corners) and len(corners):
+            step_means.append(corners)
+            step_covs.append(np.asarray(raw["corner_covs"], float).reshape(-1, 2, 2))
+        means += step_means
+        covs += step_covs
+        counts["ellipses"].append(sum(len(m) for m in step_means) * _ELLIPSE_POINTS)
+
+    def world(pieces: list[np.ndarray]) -> np.ndarray:
+        return points_to_parent(frame, np.concatenate(pieces)) if pieces else np.zeros((0, 2))
+
+    out = {k: (world(parts[k]), counts[k]) for k in ("walls", "corners", "door")}
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    R = np.array([[c, -s], [s, c]])
+    ell = ellipses(world(means), R @ np.concatenate(covs) @ R.T) if means else np.zeros((0, 2))
+    out["ellipses"] = (ell, counts["ellipses"])
+    return out
 
 
 def capture(twin, pipe, sample, scene, frame: np.ndarray | None) -> StepState:
@@ -172,7 +213,7 @@ def capture(twin, pipe, sample, scene, frame: np.ndarray | None) -> StepState:
     est = slam = plan = None
     if frame is not None and pipe.started:
         slam = slam_raw(pipe.localizer)
-        est = _to_world(frame, slam["pose"][:2])[0]
+        est = points_to_parent(frame, slam["pose"][:2])[0]
         plan = pipe.path
     return StepState(sample.t, poses, poses[scene.chair_index], laser, segs, corners,
                      np.asarray(sample.axle[:2], float).copy(), est, slam, plan)
@@ -182,11 +223,11 @@ def plan_arrays(plan, frame) -> tuple[np.ndarray, np.ndarray]:
     """World nodes and sampled spline of a plan (empty arrays when there is none)."""
     if plan is None or frame is None:
         return np.zeros((0, 2)), np.zeros((0, 2))
-    nodes = _to_world(frame, plan.nodes) if len(plan.nodes) else np.zeros((0, 2))
+    nodes = points_to_parent(frame, plan.nodes) if len(plan.nodes) else np.zeros((0, 2))
     spline = np.zeros((0, 2))
     if plan.trajectory is not None:
         sp = plan.trajectory.spline
-        spline = _to_world(frame, sp(np.linspace(0, sp.x[-1], 100)))
+        spline = points_to_parent(frame, sp(np.linspace(0, sp.x[-1], 100)))
     return nodes, spline
 
 
@@ -281,8 +322,7 @@ class Framing:
 
 def pose_world(raw: dict, frame: np.ndarray) -> np.ndarray:
     """The SLAM's pose estimate (x, y, ψ) in the world."""
-    p = raw["pose"]
-    return np.array([*_to_world(frame, p[:2])[0], frame[2] + p[2]])
+    return compose(frame, raw["pose"])
 
 
 def planar(pose: np.ndarray, z: float) -> np.ndarray:
