@@ -194,8 +194,9 @@ def test_excite_duration_outside_its_range_is_bad_input(capsys, tmp_path, durati
 
 def _interrupt_child(tmp_path, argv, *, after: float) -> subprocess.CompletedProcess:
     env = dict(os.environ, MUJOCO_GL="egl", PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-c", "from wheelchair_twin.pipeline.cli.main import main; "
-                             "import sys; sys.exit(main(sys.argv[1:]))", *argv],
+    code = "from wheelchair_twin.pipeline.cli.main import main; import sys; " \
+        "sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.Popen([sys.executable, "-c", code, *argv],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
                             cwd=tmp_path, preexec_fn=lambda: signal.signal(signal.SIGINT,
                                                                            signal.SIG_DFL))
@@ -238,8 +239,8 @@ def test_ctrl_c_in_a_child_process_exits_130(tmp_path):
         write_log(logs[-1], s)
     out = tmp_path / "theta.json"
     argv = ["identify", *map(str, logs), "--json", str(out)]
-    child = [sys.executable, "-c", "from wheelchair_twin.pipeline.cli.main import main; import sys; "
-             "sys.exit(main(sys.argv[1:]))"]
+    child = [sys.executable, "-c", "from wheelchair_twin.pipeline.cli.main import main; "
+             "import sys; sys.exit(main(sys.argv[1:]))"]
     subprocess.run([*child, "--help"], capture_output=True, timeout=120)  # warm caches
     t0 = time.monotonic()
     done = subprocess.run([*child, *argv], capture_output=True, cwd=tmp_path, timeout=300)
