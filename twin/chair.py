@@ -39,7 +39,7 @@ How the MJCF realises the servo exactly, with MuJoCo's own actuators:
 * the motor current limit bounds each actuator's force (``forcerange``).
 
 What the physics adds to the formulas, measured (step responses at 1 kHz and 10 Hz
-excitation fits of noise-free runs, ``tests/test_identification_twin.py``), and what the
+excitation fits of noise-free runs, ``tests/identification/test_identify_twin.py``), and what the
 MJCF does about it:
 
 * **The servo's update rate.** MuJoCo's ``implicitfast`` integrator treats the servo's
