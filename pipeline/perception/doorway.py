@@ -1,38 +1,77 @@
 """Doorway detection from one scan and its features (paper §II-B, Fig. 3).
 
-An open doorway is a gap in a wall that the chair can drive through. Candidates come from
-the line segments of :func:`pipeline.perception.features.extract` (adaptive clustering, ref. [14]):
+The paper finds possible doorways by adaptive clustering of the scan (ref. [14]) and
+accepts one when "the features — lines and corners — surrounding the doorway" match one
+of three dispositions: to the left of the chair, in the middle of a wall, to the right
+(Fig. 3); the doorway is represented by its middle point with a covariance. A doorway is
+an opening the chair fits through *between two wall segments*. Each part of that
+sentence is a geometric test here, on the lines of
+:func:`pipeline.perception.features.extract`, so that furniture, niches and openings that
+are not doors are not taken for doors.
 
-* a **jamb** ``A`` is the end of a wall segment at a depth discontinuity: the next beam
-  past the end (on the gap side) has no return, a dropout, or a return *behind* the wall
-  line. The true edge lies between the last hit and the next beam's ray, so ``A`` is put
-  half way between them on the wall line (this halves the beam quantisation error);
-* the opposite jamb ``B`` is either
-  (a) the facing end of another segment that is also at a depth discontinuity — the door
-      in the middle of a wall, or between two walls (Fig. 3b), or
-  (b) a point *within a wall*: where the extension of ``A``'s wall meets another wall that
-      reaches into the room — the doorway that abuts a side wall (Fig. 3a, 3c);
-* the gap ``AB`` is accepted when its width lies in ``[chair_width + margin, max_width]``
-  (narrower: the chair does not fit; wider: a corridor or a missing wall, not a door),
-  no return between the two jambs lies in front of the line ``AB`` (beyond a tolerance
-  for the jambs' reveal), and at least ``min_through`` beams pass through it (no return,
-  or a return at least ``depth_min`` behind it) — an opening you could drive through.
+**Jambs.** A jamb ``A`` is the end of a wall segment (at least ``min_wall`` long) at a
+depth discontinuity: past beams still on the wall line, the next beam has no return or a
+return *behind* the wall line (dropouts, ``nan``, are skipped: they say nothing). A beam
+that hits something in front of the wall line makes the end an occlusion edge — the wall
+runs on behind whatever hides it — and no jamb. The true edge lies between the last hit
+and the next beam's ray, so ``A`` is put half way between them on the wall line.
 
-Disposition: (b) with ``B`` on the left of the chair is ``left``, on the right ``right``;
-(a) is ``middle``. The doorway is its middle point with covariance ``(Σ_A + Σ_B)/4``,
+**The middle disposition (Fig. 3b): two jambs of one wall.** The facing ends ``A``, ``B``
+of two segments, with both segments on *one wall line*: nearly parallel (within
+``collinear_angle``) and each jamb within ``collinear_dist`` of the other's line. Two
+faces at different depths (a box and the wall behind it, two pieces of furniture) are not
+a wall with a gap in it.
+
+**Left and right (Fig. 3a, 3c): a jamb and a side wall.** The wall of a jamb ``A``,
+extended across the gap, meets a side wall ``j`` at ``B``; ``j`` must reach at least
+``reach`` into the room from the door line, be seen at ``B`` (its segment covers ``B``, or
+returns on its line lie within ``cover_dist`` of ``B`` on the room side) and *run on
+behind the door line* (a return on its line at least ``side_behind`` behind it, within
+``continue_dist`` of ``B``): the side wall continues into the space beyond the door. The
+disposition is ``left`` when ``B`` is on the chair's left of ``A``, else ``right``.
+
+**Wall segments, not furniture.** A face of something standing in the room looks like a
+wall segment, but its far end is free: past it the room goes on behind its line. A
+segment's end *bounds the room* (:func:`_bounded_end`) when the extractor found a concave
+corner there (a convex one is the corner of an object); or the next valid beam past it is
+on or in front of its line (a concave corner the extractor missed, or something hiding the
+rest of the wall), has no return, or steps back less than ``step_back`` onto a parallel
+face (a niche or a pilaster); or the segment runs out of the field of view and is at
+least ``edge_min_length`` long; or, a free end after all, the same wall line resumes
+within ``wall_gap`` (another segment collinear with it: an opening in the wall). The wall
+of a left or right doorway's jamb must bound the room at its far end; of the two walls of
+a middle doorway, at least one (a stub of wall between two doors has free ends on both
+sides only when both doors lie open next to it, and then the other wall bounds).
+
+**An opening the chair fits through** (:func:`_clear`). The width lies in
+``[chair_width + margin, max_width]`` (narrower: the chair does not fit; wider: a corridor
+or a missing wall). The beams strictly between the jambs' bearings must show the opening:
+no return in front of the door line (beyond ``front_tol``); at least ``min_through`` beams
+through it (no return, or one at least ``depth_min`` behind); no two returns *on* the door
+line inside the opening (within ``on_door_line``: the wall runs on across it); and *free
+space behind it*: when every return that lies behind the opening within its width (less
+``closed_margin`` at each side) is less than ``closed_depth`` behind the door line and no
+beam through it goes without a return, the space behind is closed — a niche, or the gap
+between two cabinets with the wall behind them — and not a door.
+
+**Representation.** The doorway is its middle point with covariance ``(Σ_A + Σ_B)/4``,
 each jamb's covariance from its wall line's (ρ, α) covariance across the wall and from the
 edge quantisation (uniform over the gap between the last hit and the next ray) along it.
-Everything is in the chair frame; nothing here reads ground truth.
+Everything is in the chair frame; nothing here reads ground truth. One scan cannot tell
+every piece of furniture from a wall (a cabinet seen end-on at the edge of the field of
+view, a bed a door's width from a wall); a doorway the pipeline acts on is confirmed over
+several scans (:mod:`pipeline.perception.door_confirmation`).
 
 Implementation: the per-scan work runs in kernels (``@kernel``, :mod:`pipeline.kernels`)
 in the second half of this module, because in Python and numpy each of its small steps
 (a few beams walked per wall end, a few dozen candidate pairs, each a handful of 2-vector
 products) costs a call (≈1 µs) for a few flops: :func:`detect_all` makes one compiled call,
-:func:`_detect` (the jambs :func:`_jambs`, case (a) in its loop over jamb pairs, case (b)
-in :func:`_abutting`, each candidate through :func:`_add` and :func:`_clear`, then closest
-first), ≈0.01 ms a scan. The kernels read the scan, the lines and the settings as three
-records (:class:`_Beams`, :class:`_Walls`, :class:`_Limits`) and write one row of an array
-per doorway (:class:`_Found`), from which the wrapper builds the :class:`Doorway` records.
+:func:`_detect` (the jambs :func:`_jambs`, the middle disposition in its loop over jamb
+pairs, left and right in :func:`_abutting`, each candidate through :func:`_add` and
+:func:`_clear`, then closest first), ≈0.02 ms a scan. The kernels read the scan, the lines
+and the settings as three records (:class:`_Beams`, :class:`_Walls`, :class:`_Limits`) and
+write one row of an array per doorway (:class:`_Found`), from which the wrapper builds the
+:class:`Doorway` records.
 """
 
 from __future__ import annotations
@@ -59,7 +98,7 @@ class DoorParams:
         max_width: widest opening still called a door (m).
         min_wall: shortest wall segment that can carry a jamb (m).
         min_wall_abutting: shortest wall whose end, extended, makes a doorway that abuts
-            a side wall (Fig. 3a, 3c); longer than a person is wide (m).
+            a side wall (Fig. 3a, 3c) (m).
         depth_min: a beam passes through the door when its return is at least this much
             behind the door line, or it has no return (m).
         min_through: fewest beams that must pass through the door.
@@ -70,22 +109,52 @@ class DoorParams:
             the room from the door line (m).
         extent_tol: how far the abutting wall's observed segment may stop short of the
             jamb (m).
-        continue_dist: otherwise, a return on the abutting wall's line at most this far
-            past the jamb, behind the door line, shows that the wall runs on (m).
+        cover_dist: otherwise, a return on the abutting wall's line within this of the
+            jamb, on the room side, shows the wall there (m).
+        side_behind: the abutting wall runs on behind the door line: a return on its line
+            at least this far behind it (m) …
+        continue_dist: … and at most this far from the jamb (m).
+        collinear_dist: the two jambs of a middle doorway lie within this of each other's
+            wall line (m) …
+        collinear_angle: … and the two lines are parallel to within this (rad).
+        closed_depth: returns behind the opening all closer than this to the door line
+            (and none missing) make it a closed recess, not a door (m) …
+        closed_margin: … counting the returns within the opening's width less this at
+            each side (m).
+        on_door_line: a return less than this behind the door line, inside the opening,
+            is on it (m).
+        step_back: a wall end that steps back by less than this onto a parallel face is
+            not a free end (a niche, a pilaster) (m).
+        edge_min_length: a segment that runs out of the field of view bounds the room when
+            at least this long (m).
+        wall_gap: a free end still bounds the room when the wall line resumes within this
+            (m).
+        max_nan_skip: most consecutive dropouts skipped when looking past a wall's end.
     """
 
     chair_width: float = 0.62
     margin: float = 0.1
     max_width: float = 1.3
-    min_wall: float = 0.3
-    min_wall_abutting: float = 0.6
+    min_wall: float = 0.25
+    min_wall_abutting: float = 0.25
     depth_min: float = 0.3
     min_through: int = 1
     front_tol: float = 0.04
     on_tol: float = 0.025
     reach: float = 0.3
     extent_tol: float = 0.25
+    cover_dist: float = 0.5
+    side_behind: float = 0.2
     continue_dist: float = 1.5
+    collinear_dist: float = 0.08
+    collinear_angle: float = math.radians(10.0)
+    closed_depth: float = 0.9
+    closed_margin: float = 0.1
+    on_door_line: float = 0.06
+    step_back: float = 0.28
+    edge_min_length: float = 0.6
+    wall_gap: float = 3.0
+    max_nan_skip: int = 3
 
     @property
     def min_width(self) -> float:
@@ -141,6 +210,7 @@ class _Walls(NamedTuple):
     cov: np.ndarray  # (m, 2, 2) covariance of (ρ, α)
     ends: np.ndarray  # (m, 2, 2) end points, in scan order
     beams: np.ndarray  # (m, 2) first and last beam
+    corner: np.ndarray  # (m, 2) at each end: 0 no corner, 1 a concave one, 2 a convex one
 
 
 class _Limits(NamedTuple):
@@ -156,14 +226,29 @@ class _Limits(NamedTuple):
     on_tol: float
     reach: float
     extent_tol: float
+    cover_dist: float
+    side_behind: float
     continue_dist: float
+    collinear_dist: float
+    collinear_sin: float  # sin(collinear_angle)
+    closed_depth: float
+    closed_margin: float
+    on_door_line: float
+    step_back: float
+    edge_min_length: float
+    wall_gap: float
+    max_nan_skip: int
 
     @staticmethod
     def of(p: DoorParams) -> _Limits:
         return _Limits(float(p.min_width), float(p.max_width), float(p.min_wall),
                        float(p.min_wall_abutting), float(p.depth_min), int(p.min_through),
                        float(p.front_tol), float(p.on_tol), float(p.reach),
-                       float(p.extent_tol), float(p.continue_dist))
+                       float(p.extent_tol), float(p.cover_dist), float(p.side_behind),
+                       float(p.continue_dist), float(p.collinear_dist),
+                       float(math.sin(p.collinear_angle)), float(p.closed_depth),
+                       float(p.closed_margin), float(p.on_door_line), float(p.step_back),
+                       float(p.edge_min_length), float(p.wall_gap), int(p.max_nan_skip))
 
 
 class _Jambs(NamedTuple):
@@ -189,13 +274,22 @@ def detect_all(scan: Scan, f: Features, params: DoorParams | None = None) -> lis
     sc = _Beams(as_f64(scan.ranges), as_f64(scan.angles), float(f.origin[0]),
                 float(f.origin[1]), as_f64(f.xy), np.ascontiguousarray(f.valid, np.bool_))
     walls = _Walls(as_f64(f.rho), as_f64(f.alpha), as_f64(f.line_cov), as_f64(f.endpoints),
-                   np.ascontiguousarray(f.beams, np.int64))
+                   np.ascontiguousarray(f.beams, np.int64), _corner_ends(f))
     rec, disp = _detect(tuple(sc), tuple(walls), _limits(params or _DEFAULT_PARAMS))
     return [
         Doorway(rec[k, _MID:_WIDTH], float(rec[k, _WIDTH]), rec[k, _COV:_JAMBS].reshape(2, 2),
                 _DISPOSITIONS[d], rec[k, _JAMBS:_NORMAL].reshape(2, 2), rec[k, _NORMAL:_NREC])
         for k, d in enumerate(disp.tolist())
     ]
+
+
+def _corner_ends(f: Features) -> np.ndarray:
+    """(m, 2) the corner at each end of each segment (:class:`_Walls`)."""
+    out = np.zeros((f.n_lines, 2), np.int64)
+    kind = np.where(f.convex, 2, 1)
+    out[f.corner_lines[:, 0], 1] = kind  # a corner joins the last end of one segment
+    out[f.corner_lines[:, 1], 0] = kind  # and the first end of the next
+    return out
 
 
 @lru_cache(maxsize=16)
@@ -281,10 +375,16 @@ def _jambs(sc: _Beams, w: _Walls, lim: _Limits) -> _Jambs:
             steps = 0
             on_line = False
             front = 0.0  # distance of the next return in front of the wall line
+            nans = 0
             while 0 <= nb < n:
+                if math.isnan(r[nb]) and nans < lim.max_nan_skip:
+                    nans += 1  # a dropout says nothing: look at the next beam
+                    nb += side
+                    continue
                 if not math.isfinite(r[nb]):
                     on_line = False
                     break
+                nans = 0
                 # perpendicular offsets: at grazing incidence ranges along the ray say little
                 x0 = xy[nb, 0] if math.isfinite(xy[nb, 0]) else 0.0
                 x1 = xy[nb, 1] if math.isfinite(xy[nb, 1]) else 0.0
@@ -321,10 +421,24 @@ def _jambs(sc: _Beams, w: _Walls, lim: _Limits) -> _Jambs:
 
 
 @kernel
+def _collinear(w: _Walls, lim: _Limits, i: int, j: int, ax: float, ay: float, bx: float,
+               by: float) -> bool:
+    """Whether the walls ``i`` (carrying jamb ``a``) and ``j`` (jamb ``b``) are one wall:
+    nearly parallel, and each jamb within ``collinear_dist`` of the other's line."""
+    ci, si = math.cos(w.alpha[i]), math.sin(w.alpha[i])
+    cj, sj = math.cos(w.alpha[j]), math.sin(w.alpha[j])
+    if ci * cj + si * sj <= 0.0 or abs(ci * sj - si * cj) > lim.collinear_sin:
+        return False
+    return abs(bx * ci + by * si - w.rho[i]) <= lim.collinear_dist and \
+        abs(ax * cj + ay * sj - w.rho[j]) <= lim.collinear_dist
+
+
+@kernel
 def _clear(sc: _Beams, lim: _Limits, ax: float, ay: float, bx: float, by: float) -> bool:
-    """True when the beams between the jambs ``a``, ``b`` pass through the segment ``ab``:
-    no return in front of it (beyond ``front_tol``), at least ``min_through`` beams with
-    no return or a return at least ``depth_min`` behind it."""
+    """True when the beams strictly between the jambs ``a``, ``b`` show an opening the
+    chair can drive through (module docstring): nothing in front of the segment ``ab``,
+    at least ``min_through`` beams through it, the wall not running on across it, and
+    free space behind it."""
     r, ang, ox, oy = sc.r, sc.ang, sc.ox, sc.oy
     aa = math.atan2(ay - oy, ax - ox)
     ab = math.atan2(by - oy, bx - ox)
@@ -336,7 +450,16 @@ def _clear(sc: _Beams, lim: _Limits, ax: float, ay: float, bx: float, by: float)
         return False
     dx, dy = bx - ax, by - ay
     num = (ax - ox) * dy - (ay - oy) * dx
+    w = distance(dx, dy)
+    tx, ty = dx / w, dy / w
+    nx, ny = ty, -tx  # the door line's normal, away from the laser
+    if nx * (ax - ox) + ny * (ay - oy) < 0.0:
+        nx, ny = -nx, -ny
     through = 0
+    behind = 0  # returns behind the opening, within its width
+    on_line = 0  # of those, returns on the door line
+    deepest = 0.0
+    open_beam = False
     for k in range(i0, i1):
         den = math.cos(ang[k]) * dy - math.sin(ang[k]) * dx
         if den == 0.0:  # a beam parallel to the door line does not cross it
@@ -345,8 +468,25 @@ def _clear(sc: _Beams, lim: _Limits, ax: float, ay: float, bx: float, by: float)
         rk = r[k]
         if rk < t - lim.front_tol:  # nan and inf compare False: finite returns only
             return False
-        if math.isinf(rk) or (math.isfinite(rk) and rk > t + lim.depth_min):
+        if math.isinf(rk):
             through += 1
+            open_beam = True
+        elif math.isfinite(rk):
+            if rk > t + lim.depth_min:
+                through += 1
+            px = ox + rk * math.cos(ang[k]) - ax
+            py = oy + rk * math.sin(ang[k]) - ay
+            s = px * tx + py * ty
+            depth = px * nx + py * ny
+            if lim.closed_margin <= s <= w - lim.closed_margin:
+                behind += 1
+                deepest = max(deepest, depth)
+                if depth <= lim.on_door_line:
+                    on_line += 1
+    if on_line >= 2:
+        return False  # the wall runs on across the opening
+    if not open_beam and behind >= 2 and deepest < lim.closed_depth:
+        return False  # a recess, or the gap between furniture and the wall behind it
     return through >= lim.min_through
 
 
@@ -389,23 +529,67 @@ def _add(
     return nf + 1
 
 
-# ---------------------------------------------------------------- the abutting wall
+# ---------------------------------------------------------------- walls and side walls
+
+
+@kernel
+def _bounded_end(sc: _Beams, w: _Walls, lim: _Limits, i: int, e: int) -> bool:
+    """Whether the end ``e`` of segment ``i`` is the end of a wall that bounds the room
+    rather than the free end of something standing in it (module docstring, "Wall
+    segments, not furniture")."""
+    if w.corner[i, e] != 0:
+        return w.corner[i, e] == 1
+    side = 2 * e - 1
+    n = sc.r.size
+    nb = w.beams[i, e] + side
+    nans = 0
+    while 0 <= nb < n and math.isnan(sc.r[nb]) and nans < lim.max_nan_skip:
+        nb += side
+        nans += 1
+    if nb < 0 or nb >= n:  # out of view: a wall when long enough not to be furniture
+        return _length(w, i) >= lim.edge_min_length
+    c, s = math.cos(w.alpha[i]), math.sin(w.alpha[i])
+    if not math.isfinite(sc.r[nb]):
+        return True
+    off = sc.xy[nb, 0] * c + sc.xy[nb, 1] * s - w.rho[i]  # > 0 behind the line
+    if off <= lim.on_tol:
+        return True
+    if off <= lim.step_back:  # a step back: does the wall run on parallel behind it?
+        nb2 = nb + side
+        nans = 0
+        while 0 <= nb2 < n and math.isnan(sc.r[nb2]) and nans < lim.max_nan_skip:
+            nb2 += side
+            nans += 1
+        if 0 <= nb2 < n and math.isfinite(sc.r[nb2]) and \
+                abs(sc.xy[nb2, 0] * c + sc.xy[nb2, 1] * s - w.rho[i] - off) <= 0.05:
+            return True
+    # a free end: still a wall when the wall runs on past a gap (an opening in it)
+    ex, ey = w.ends[i, e, 0], w.ends[i, e, 1]
+    for k in range(w.rho.size):
+        if k == i or (side == 1 and w.beams[k, 0] <= w.beams[i, 1]) or \
+                (side == -1 and w.beams[k, 1] >= w.beams[i, 0]):
+            continue
+        kx, ky = w.ends[k, 1 - e, 0], w.ends[k, 1 - e, 1]
+        if distance(kx - ex, ky - ey) <= lim.wall_gap and \
+                _collinear(w, lim, i, k, ex, ey, kx, ky):
+            return True
+    return False
 
 
 @kernel
 def _runs_on(
     sc: _Beams, lim: _Limits, bx: float, by: float, njx: float, njy: float, rho_j: float,
-    dnx: float, dny: float,
+    dnx: float, dny: float, behind: float, within: float,
 ) -> bool:
-    """Whether a return on the line (n_j, ρ_j) lies behind the door line (normal ``dn``)
-    within ``continue_dist`` of ``b``: the wall runs on past the jamb."""
+    """Whether a return on the line (n_j, ρ_j) lies more than ``behind`` behind the line
+    through ``b`` with normal ``dn`` and within ``within`` of ``b``."""
     for k in range(sc.valid.size):
         if not sc.valid[k]:
             continue
         px, py = sc.xy[k, 0], sc.xy[k, 1]
         qx, qy = px - bx, py - by
         on = abs(px * njx + py * njy - rho_j) <= lim.on_tol
-        if on and qx * dnx + qy * dny > 0.0 and distance(qx, qy) <= lim.continue_dist:
+        if on and qx * dnx + qy * dny > behind and distance(qx, qy) <= within:
             return True
     return False
 
@@ -430,9 +614,9 @@ def _wall_reaches(
 @kernel
 def _abutting(found: _Found, nf: int, sc: _Beams, w: _Walls, lim: _Limits, jb: _Jambs,
               a: int) -> int:
-    """Case (b) for the jamb ``a`` (on line ``i``): a point ``b`` within another wall
-    ``j`` where the extension of the jamb's wall meets it; returns the new number of
-    rows."""
+    """Left and right doorways (Fig. 3a, 3c) of the jamb ``a`` (on line ``i``): a point
+    ``b`` within a side wall ``j`` where the extension of the jamb's wall meets it
+    (module docstring); returns the new number of rows."""
     i, side, beam = jb.line[a], jb.side[a], jb.beam[a]
     jx, jy = jb.pt[a, 0], jb.pt[a, 1]
     e = 1 if side == 1 else 0
@@ -440,6 +624,8 @@ def _abutting(found: _Found, nf: int, sc: _Beams, w: _Walls, lim: _Limits, jb: _
     nu = distance(ux, uy)  # at least min_wall_abutting
     ux, uy = ux / nu, uy / nu  # along wall i, towards the gap
     nix, niy = math.cos(w.alpha[i]), math.sin(w.alpha[i])
+    if not _bounded_end(sc, w, lim, i, 1 - e):
+        return nf  # the face of something standing in the room, not a wall of it
     for j in range(w.rho.size):
         if j == i:
             continue
@@ -455,9 +641,9 @@ def _abutting(found: _Found, nf: int, sc: _Beams, w: _Walls, lim: _Limits, jb: _
         if not (lim.min_width <= dist <= lim.max_width):
             continue
         bx, by = jx + dist * ux, jy + dist * uy
-        # the wall j must reach into the room and run on through b: its segment covers b,
-        # or returns on its line continue past the door line (a side wall seen at a
-        # grazing angle breaks up into sparse points)
+        # the side wall j reaches into the room, is seen at b (its segment covers b, or
+        # returns on its line lie near b: a wall seen at a grazing angle breaks up into
+        # sparse points) and runs on behind the door line (normal dn)
         tjx, tjy = -njy, njx
         dnx, dny = uy, -ux
         if dnx * (bx - sc.ox) + dny * (by - sc.oy) < 0:
@@ -465,7 +651,12 @@ def _abutting(found: _Found, nf: int, sc: _Beams, w: _Walls, lim: _Limits, jb: _
         reaches, covers = _wall_reaches(w, lim, j, bx, by, dnx, dny, tjx, tjy)
         if not reaches:
             continue
-        if not covers and not _runs_on(sc, lim, bx, by, njx, njy, w.rho[j], dnx, dny):
+        rho_j = w.rho[j]
+        if not covers and not _runs_on(sc, lim, bx, by, njx, njy, rho_j, -dnx, -dny, 0.0,
+                                       lim.cover_dist):
+            continue
+        if not _runs_on(sc, lim, bx, by, njx, njy, rho_j, dnx, dny, lim.side_behind,
+                        lim.continue_dist):
             continue
         # covariance of b: across wall j from its line, along wall j from wall i
         vxx, vxy, vyy = _line_point_cov(w, i, bx, by, 0.0)
@@ -496,7 +687,7 @@ def _detect(beams: tuple, walls: tuple, limits: tuple):
     found = _Found(np.empty((cap, _NREC)), np.empty(cap, np.int64))
     nf = np.int64(0)  # not a literal 0: one specialisation of _add and _abutting
     middle = np.int64(0)
-    # (a) two wall ends facing each other across the gap
+    # the middle disposition: two ends of one wall facing each other across the gap
     for a in range(nj):
         if jb.side[a] != 1:
             continue
@@ -508,9 +699,14 @@ def _detect(beams: tuple, walls: tuple, limits: tuple):
             bx, by = jb.pt[b, 0], jb.pt[b, 1]
             if not (lim.min_width <= distance(bx - ax, by - ay) <= lim.max_width):
                 continue
+            if not _collinear(w, lim, jb.line[a], jb.line[b], ax, ay, bx, by):
+                continue
+            if not (_bounded_end(sc, w, lim, jb.line[a], 0) or
+                    _bounded_end(sc, w, lim, jb.line[b], 1)):
+                continue  # two things standing in the room, side by side
             cov_b = _line_point_cov(w, jb.line[b], bx, by, jb.var[b])
             nf = _add(found, nf, sc, lim, ax, ay, cov_a, bx, by, cov_b, middle)
-    # (b) a wall end and a point within a wall that reaches into the room
+    # left and right: a wall end and a point within a side wall
     for a in range(nj):
         if _length(w, jb.line[a]) >= lim.min_wall_abutting:
             nf = _abutting(found, nf, sc, w, lim, jb, a)
