@@ -49,10 +49,11 @@ or a missing wall). The beams strictly between the jambs' bearings must show the
 no return in front of the door line (beyond ``front_tol``); at least ``min_through`` beams
 through it (no return, or one at least ``depth_min`` behind); no two returns *on* the door
 line inside the opening (within ``on_door_line``: the wall runs on across it); and *free
-space behind it*: when every return that lies behind the opening within its width (less
-``closed_margin`` at each side) is less than ``closed_depth`` behind the door line and no
-beam through it goes without a return, the space behind is closed — a niche, or the gap
-between two cabinets with the wall behind them — and not a door.
+space behind it*: when every return seen through the opening — but those on the lines of
+its jambs' sides (within ``closed_margin``: a reveal, or a side wall running on behind
+the door line) — is less than ``closed_depth`` behind the door line and no beam through it
+goes without a return, the space behind is closed — a niche, or the gap between two
+cabinets with the wall behind them — and not a door.
 
 **Representation.** The doorway is its middle point with covariance ``(Σ_A + Σ_B)/4``,
 each jamb's covariance from its wall line's (ρ, α) covariance across the wall and from the
@@ -119,8 +120,8 @@ class DoorParams:
         collinear_angle: … and the two lines are parallel to within this (rad).
         closed_depth: returns behind the opening all closer than this to the door line
             (and none missing) make it a closed recess, not a door (m) …
-        closed_margin: … counting the returns within the opening's width less this at
-            each side (m).
+        closed_margin: … counting the returns farther than this from the lines of the
+            jambs' sides (m).
         on_door_line: a return less than this behind the door line, inside the opening,
             is on it (m).
         step_back: a wall end that steps back by less than this onto a parallel face is
@@ -149,7 +150,7 @@ class DoorParams:
     collinear_dist: float = 0.08
     collinear_angle: float = math.radians(10.0)
     closed_depth: float = 0.9
-    closed_margin: float = 0.1
+    closed_margin: float = 0.06
     on_door_line: float = 0.06
     step_back: float = 0.28
     edge_min_length: float = 0.6
@@ -456,7 +457,7 @@ def _clear(sc: _Beams, lim: _Limits, ax: float, ay: float, bx: float, by: float)
     if nx * (ax - ox) + ny * (ay - oy) < 0.0:
         nx, ny = -nx, -ny
     through = 0
-    behind = 0  # returns behind the opening, within its width
+    behind = 0  # returns behind the opening, but not on its jambs' sides
     on_line = 0  # of those, returns on the door line
     deepest = 0.0
     open_beam = False
@@ -478,10 +479,12 @@ def _clear(sc: _Beams, lim: _Limits, ax: float, ay: float, bx: float, by: float)
             py = oy + rk * math.sin(ang[k]) - ay
             s = px * tx + py * ty
             depth = px * nx + py * ny
-            if lim.closed_margin <= s <= w - lim.closed_margin:
+            # on the lines of the jambs' sides: a reveal, or a side wall running on
+            side = abs(s) < lim.closed_margin or abs(s - w) < lim.closed_margin
+            if not side:
                 behind += 1
                 deepest = max(deepest, depth)
-                if depth <= lim.on_door_line:
+                if depth <= lim.on_door_line and 0.0 < s < w:
                     on_line += 1
     if on_line >= 2:
         return False  # the wall runs on across the opening
@@ -541,27 +544,38 @@ def _bounded_end(sc: _Beams, w: _Walls, lim: _Limits, i: int, e: int) -> bool:
         return w.corner[i, e] == 1
     side = 2 * e - 1
     n = sc.r.size
+    c, s = math.cos(w.alpha[i]), math.sin(w.alpha[i])
     nb = w.beams[i, e] + side
     nans = 0
-    while 0 <= nb < n and math.isnan(sc.r[nb]) and nans < lim.max_nan_skip:
+    steps = 0
+    off = 0.0  # of the first return past the end off the line, > 0 behind it
+    while 0 <= nb < n:
+        if math.isnan(sc.r[nb]) and nans < lim.max_nan_skip:
+            nb += side  # a dropout says nothing
+            nans += 1
+            continue
+        if not math.isfinite(sc.r[nb]):
+            return True  # no return: nothing seen past the wall
+        nans = 0
+        off = sc.xy[nb, 0] * c + sc.xy[nb, 1] * s - w.rho[i]
+        if off < -lim.front_tol:
+            return True  # in front: a wall coming towards the laser, or the rest hidden
+        if off > lim.on_tol:
+            break
+        steps += 1  # still on the line (points the segment left out)
+        if steps > 3:
+            return True
         nb += side
-        nans += 1
     if nb < 0 or nb >= n:  # out of view: a wall when long enough not to be furniture
         return _length(w, i) >= lim.edge_min_length
-    c, s = math.cos(w.alpha[i]), math.sin(w.alpha[i])
-    if not math.isfinite(sc.r[nb]):
-        return True
-    off = sc.xy[nb, 0] * c + sc.xy[nb, 1] * s - w.rho[i]  # > 0 behind the line
-    if off <= lim.on_tol:
-        return True
-    if off <= lim.step_back:  # a step back: does the wall run on parallel behind it?
+    if 2.0 * lim.on_tol <= off <= lim.step_back:  # a step back onto a parallel face?
         nb2 = nb + side
         nans = 0
         while 0 <= nb2 < n and math.isnan(sc.r[nb2]) and nans < lim.max_nan_skip:
             nb2 += side
             nans += 1
         if 0 <= nb2 < n and math.isfinite(sc.r[nb2]) and \
-                abs(sc.xy[nb2, 0] * c + sc.xy[nb2, 1] * s - w.rho[i] - off) <= 0.05:
+                abs(sc.xy[nb2, 0] * c + sc.xy[nb2, 1] * s - w.rho[i] - off) <= lim.on_tol:
             return True
     # a free end: still a wall when the wall runs on past a gap (an opening in it)
     ex, ey = w.ends[i, e, 0], w.ends[i, e, 1]

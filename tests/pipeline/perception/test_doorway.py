@@ -213,3 +213,90 @@ def test_twin_rooms_200():
     assert med <= 0.03, med
     assert _twin_false(range(1000, 1200), door=False) == 0
     assert _twin_false(range(2000, 2200), door_width=0.5) == 0
+
+
+# ---------------------------------------------------------------- look-alikes (issue 14)
+# The twin's room (interior [0, 4] × [0, 5], the door wall at y = 5, START looks along +y
+# from (2, 1.5)): each look-alike below was a doorway to the detector before issue 14.
+
+
+def _doors(walls, pose=START, seed=11, n=10, dropout=0.0):
+    """The doorways of ``n`` noisy scans of ``walls`` from ``pose`` (a list per scan)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        sc = cast(walls, pose, mount=MOUNT, rng=rng, dropout=dropout)
+        out.append(detect_all(sc, extract(sc)))
+    return out
+
+
+def test_gap_between_two_cabinets_is_not_a_door():
+    """Two cabinets 0.5 m deep against the closed far wall, 0.9 m apart: their fronts are
+    one line with a door-wide gap, but the wall closes it 0.5 m behind (free space
+    behind the opening)."""
+    cabinets = np.concatenate((box(0.3, 4.5, 1.55, 5.0), box(2.45, 4.5, 3.7, 5.0)))
+    walls = np.concatenate((wall_room(None), cabinets))
+    for pose in (START, np.array([1.0, 1.5, np.radians(70)]), np.array([3.0, 2.0, 2.0])):
+        assert all(d == [] for d in _doors(walls, pose)), pose
+
+
+def test_niche_is_not_a_door():
+    """A door-wide niche, 0.3 m deep, in a thick far wall."""
+    t = 0.4
+    walls = np.concatenate((wall_room((1.5, 2.4), t=t), box(1.5, 5.3, 2.4, 5.0 + t)))
+    assert all(d == [] for d in _doors(walls))
+
+
+def test_box_in_front_of_a_wall_is_not_a_door():
+    """A box standing 0.6 m in front of the closed far wall, 0.9 m from the side wall:
+    the box's face and the wall are not one wall line, and the box's face, extended to
+    the side wall, is the face of something standing in the room (its far end free)."""
+    walls = np.concatenate((wall_room(None), box(0.9, 3.6, 2.2, 4.4)))
+    for pose in (START, np.array([2.8, 1.0, np.radians(100)])):
+        assert all(d == [] for d in _doors(walls, pose)), pose
+
+
+def test_bed_a_door_width_from_a_wall_is_not_a_door():
+    """A bed (2 × 0.9 m) parallel to the left wall, 0.9 m from it, its foot towards the
+    chair: the foot, extended to the wall, looks like a doorway abutting it (Fig. 3a)."""
+    walls = np.concatenate((wall_room(None), box(0.9, 2.8, 1.8, 4.8)))
+    assert all(d == [] for d in _doors(walls, np.array([2.5, 1.0, np.radians(100)])))
+
+
+def test_door_flush_with_a_side_wall_with_a_box_beside_it():
+    """The real thing next to a look-alike: a door flush with the left wall, a box in
+    the room to its right; the door is found, the box makes none."""
+    walls = np.concatenate((wall_room((0.0, 0.9)), box(2.2, 3.4, 3.0, 4.0)))
+    for doors in _doors(walls):
+        assert [d.disposition for d in doors] == ["left"]
+        assert abs(doors[0].width - 0.9) < 0.1
+
+
+@pytest.mark.parametrize("t", [0.1, 0.35])
+@pytest.mark.parametrize("dropout", [0.0, 0.1])
+def test_thick_walls_at_an_angle_with_dropouts(t, dropout):
+    """Doors in 0.1 m and 0.35 m walls (their reveals in view) seen 40° off their normal,
+    with 0 % and 10 % dropouts: found in at least 9 of 10 scans, never twice."""
+    walls = wall_room((1.5, 2.4), t=t)
+    pose = np.array([0.4, 2.4, np.radians(55)])
+    doors = _doors(walls, pose, dropout=dropout)
+    assert sum(len(d) == 1 for d in doors) >= 9 and all(len(d) <= 1 for d in doors)
+    truth = to_chair(pose, np.array([[1.95, 5.0]]))[0]
+    assert all(np.linalg.norm(d[0].midpoint - truth) < 0.06 for d in doors if d)
+
+
+def test_dropout_next_to_a_jamb_does_not_hide_it():
+    """Dropouts on the beams just past a wall's end are skipped: the jamb is still one."""
+    walls = wall_room((1.5, 2.4))
+    sc = cast(walls, START, mount=MOUNT, rng=np.random.default_rng(12))
+    f = extract(sc)
+    d0 = detect(sc, f)
+    assert d0 is not None
+    # the beams on both sides of each jamb's bearing
+    r = sc.ranges.copy()
+    for jamb in d0.jambs:
+        k = int(np.searchsorted(sc.angles, np.arctan2(*(jamb - sc.mount)[::-1])))
+        r[[k - 1, k]] = np.nan
+    sc2 = Scan(sc.t, r, sc.angles, sc.max_range, sc.mount)
+    d = detect(sc2, extract(sc2))
+    assert d is not None and np.linalg.norm(d.midpoint - d0.midpoint) < 0.05
