@@ -675,3 +675,130 @@ def score(sample: Sample, midpoints: np.ndarray, total: Score | None = None,
             total.found += 1
             total.errors.append(float(dist[:, k].min()))
     return total
+
+
+# ---------------------------------------------------------------- sequences
+
+
+@dataclass(frozen=True)
+class Sequence:
+    """Scans at 10 Hz from a chair moving through one room.
+
+    Attributes:
+        room: the room.
+        poses: (k, 3) the laser's true poses (world frame).
+        odometry: (k, 3) the same by dead reckoning from noisy wheel speeds, in the frame
+            of the first pose (what the pipeline has before it has a map).
+        scans: the scans.
+        visible: for each scan, which of the room's doors it sees fully.
+    """
+
+    room: ClutterRoom
+    poses: np.ndarray
+    odometry: np.ndarray
+    scans: tuple[Scan, ...]
+    visible: tuple[list[bool], ...]
+
+
+def sequence(seed: int, dropout: float, n: int = 30, dt: float = 0.1,
+             clearance: float = 0.45) -> Sequence:
+    """``n`` scans in the room of ``seed``: the chair turns in place at 0.35 rad/s (as in
+    the pipeline's search) or drives at 0.2–0.5 m/s on a gentle curve, turning in place
+    instead where it would come closer than ``clearance`` to anything; wheel speeds with
+    2 % and 0.02 rad/s noise are dead-reckoned into the odometry."""
+    room = clutter_room(seed)
+    rng = np.random.default_rng([seed, round(1000 * dropout), 1])
+    pose = sample_pose(rng, room, clearance)
+    if rng.random() < 0.5:
+        u, w = 0.0, float(rng.choice([-0.35, 0.35]))
+    else:
+        u, w = float(rng.uniform(0.2, 0.5)), float(rng.uniform(-0.3, 0.3))
+    poses, odom = [pose.copy()], [np.zeros(3)]
+    for _ in range(n - 1):
+        nxt = _step(poses[-1], u, w, dt)
+        if u > 0 and (_seg_dist(nxt[:2], room.walls) < clearance or
+                      not _inside(nxt[None, :2], room.inner)):
+            u, w = 0.0, 0.35 if w >= 0 else -0.35
+            nxt = _step(poses[-1], u, w, dt)
+        um = u * (1 + 0.02 * rng.standard_normal())
+        wm = w + 0.02 * rng.standard_normal()
+        poses.append(nxt)
+        odom.append(_step(odom[-1], um, wm, dt))
+    scans = tuple(sick_scan(room, p, rng, dropout, t=k * dt) for k, p in enumerate(poses))
+    visible = tuple(visible_doors(room, p) for p in poses)
+    return Sequence(room, np.array(poses), np.array(odom), scans, visible)
+
+
+def _step(pose: np.ndarray, u: float, w: float, dt: float) -> np.ndarray:
+    x, y, psi = pose
+    return np.array([x + u * dt * math.cos(psi + 0.5 * w * dt),
+                     y + u * dt * math.sin(psi + 0.5 * w * dt),
+                     math.remainder(psi + w * dt, 2 * math.pi)])
+
+
+def to_world(seq: Sequence, p: np.ndarray) -> np.ndarray:
+    """Points ``p`` (…, 2) of the odometry frame in the world frame."""
+    x, y, psi = seq.poses[0]
+    c, s = math.cos(psi), math.sin(psi)
+    p = np.asarray(p, float)
+    return np.stack((x + c * p[..., 0] - s * p[..., 1], y + s * p[..., 0] + c * p[..., 1]),
+                    axis=-1)
+
+
+# ---------------------------------------------------------------- running a detector
+
+
+def benchmark(detect, seeds, dropout: float, poses_per_room: int = 5) -> Score:
+    """:class:`Score` of ``detect(scan) -> (k, 2) midpoints`` (laser frame) on the scans
+    of :func:`samples`."""
+    total = Score()
+    for smp in samples(seeds, dropout, poses_per_room):
+        score(smp, detect(smp.scan), total)
+    return total
+
+
+@dataclass
+class SequenceScore:
+    """Counts over sequences (:func:`sequence_benchmark`)."""
+
+    scans: int = 0
+    doors: int = 0  # doors fully visible in at least `min_visible` scans of a sequence
+    found: int = 0  # of those, confirmed (a confirmed doorway within `match` of it)
+    invented: int = 0  # confirmed doorways that match no door of the room
+
+    @property
+    def recall(self) -> float:
+        return self.found / self.doors if self.doors else 1.0
+
+    @property
+    def false_per_scan(self) -> float:
+        return self.invented / self.scans if self.scans else 0.0
+
+
+def sequence_benchmark(detect, confirmer, seeds, dropout: float, n: int = 30,
+                       min_visible: int = 5, match: float = 0.25) -> SequenceScore:
+    """Each seed's :func:`sequence` through ``detect(scan) -> doorways`` and a fresh
+    ``confirmer()`` (``update(t, pose, doorways)``, ``confirmed`` with ``ident`` and
+    ``midpoint`` in the odometry frame). Every doorway confirmed at some scan counts once;
+    the match allows for the odometry's drift over 3 s."""
+    total = SequenceScore()
+    for seed in seeds:
+        seq = sequence(seed, dropout, n)
+        conf = confirmer()
+        confirmed: dict[int, np.ndarray] = {}
+        for pose, scan in zip(seq.odometry, seq.scans, strict=True):
+            conf.update(scan.t, pose, detect(scan))
+            for c in conf.confirmed:
+                confirmed.setdefault(c.ident, to_world(seq, c.midpoint))
+        total.scans += len(seq.scans)
+        truth = np.array([d.midpoint for d in seq.room.doors]).reshape(-1, 2)
+        for m in confirmed.values():
+            if not len(truth) or np.hypot(*(truth - m).T).min() > match:
+                total.invented += 1
+        vis = np.array(seq.visible, bool).reshape(len(seq.scans), -1)
+        for j, d in enumerate(seq.room.doors):
+            if vis[:, j].sum() >= min_visible:
+                total.doors += 1
+                total.found += any(np.hypot(*(m - d.midpoint)) <= match
+                                   for m in confirmed.values())
+    return total
