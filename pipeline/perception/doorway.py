@@ -18,9 +18,13 @@ and the next beam's ray, so ``A`` is put half way between them on the wall line.
 
 **The middle disposition (Fig. 3b): two jambs of one wall.** The facing ends ``A``, ``B``
 of two segments, with both segments on *one wall line*: nearly parallel (within
-``collinear_angle``) and each jamb within ``collinear_dist`` of the other's line. Two
-faces at different depths (a box and the wall behind it, two pieces of furniture) are not
-a wall with a gap in it.
+``collinear_angle``) and each jamb within ``collinear_dist`` — plus three standard
+deviations of the other line's position there, from its (ρ, α) covariance — of the other's
+line. Two faces at different depths (a box and the wall behind it, two pieces of
+furniture) are not a wall with a gap in it. Facing ends of two walls at 30° or more to
+each other make a doorway at a *corner* when one wall's line runs on to the other wall's
+end (``B`` within ``collinear_dist`` of ``A``'s line): the door in that wall, flush with a
+side wall that ends there; it is ``left`` or ``right`` like those below.
 
 **Left and right (Fig. 3a, 3c): a jamb and a side wall.** The wall of a jamb ``A``,
 extended across the gap, meets a side wall ``j`` at ``B``; ``j`` must reach at least
@@ -53,7 +57,9 @@ space behind it*: when every return seen through the opening — but those on th
 its jambs' sides (within ``closed_margin``: a reveal, or a side wall running on behind
 the door line) — is less than ``closed_depth`` behind the door line and no beam through it
 goes without a return, the space behind is closed — a niche, or the gap between two
-cabinets with the wall behind them — and not a door.
+cabinets with the wall behind them — and not a door. Beams that cross the door line at
+less than 30° are left out of this count: along them depth says little (a door in a
+corridor's wall, seen along the corridor).
 
 **Representation.** The doorway is its middle point with covariance ``(Σ_A + Σ_B)/4``,
 each jamb's covariance from its wall line's (ρ, α) covariance across the wall and from the
@@ -425,13 +431,24 @@ def _jambs(sc: _Beams, w: _Walls, lim: _Limits) -> _Jambs:
 def _collinear(w: _Walls, lim: _Limits, i: int, j: int, ax: float, ay: float, bx: float,
                by: float) -> bool:
     """Whether the walls ``i`` (carrying jamb ``a``) and ``j`` (jamb ``b``) are one wall:
-    nearly parallel, and each jamb within ``collinear_dist`` of the other's line."""
+    nearly parallel, and each jamb within ``collinear_dist`` (plus three standard
+    deviations of the other line's position there) of the other's line."""
     ci, si = math.cos(w.alpha[i]), math.sin(w.alpha[i])
     cj, sj = math.cos(w.alpha[j]), math.sin(w.alpha[j])
     if ci * cj + si * sj <= 0.0 or abs(ci * sj - si * cj) > lim.collinear_sin:
         return False
-    return abs(bx * ci + by * si - w.rho[i]) <= lim.collinear_dist and \
-        abs(ax * cj + ay * sj - w.rho[j]) <= lim.collinear_dist
+    return abs(bx * ci + by * si - w.rho[i]) <= lim.collinear_dist + 3.0 * _across(w, i, bx, by) \
+        and abs(ax * cj + ay * sj - w.rho[j]) <= lim.collinear_dist + 3.0 * _across(w, j, ax, ay)
+
+
+@kernel
+def _across(w: _Walls, i: int, px: float, py: float) -> float:
+    """Standard deviation of the position of line ``i`` across itself at the point ``p``
+    (from its (ρ, α) covariance)."""
+    c, s = math.cos(w.alpha[i]), math.sin(w.alpha[i])
+    st = c * py - s * px
+    return math.sqrt(max(w.cov[i, 0, 0] - 2.0 * st * w.cov[i, 0, 1] + st * st * w.cov[i, 1, 1],
+                         0.0))
 
 
 @kernel
@@ -479,9 +496,11 @@ def _clear(sc: _Beams, lim: _Limits, ax: float, ay: float, bx: float, by: float)
             py = oy + rk * math.sin(ang[k]) - ay
             s = px * tx + py * ty
             depth = px * nx + py * ny
-            # on the lines of the jambs' sides: a reveal, or a side wall running on
+            # on the lines of the jambs' sides: a reveal, or a side wall running on; and a
+            # beam crossing the door line at a grazing angle says little of the depth
             side = abs(s) < lim.closed_margin or abs(s - w) < lim.closed_margin
-            if not side:
+            steep = abs(math.cos(ang[k]) * nx + math.sin(ang[k]) * ny) >= _SIN30
+            if not side and steep:
                 behind += 1
                 deepest = max(deepest, depth)
                 if depth <= lim.on_door_line and 0.0 < s < w:
@@ -588,6 +607,29 @@ def _bounded_end(sc: _Beams, w: _Walls, lim: _Limits, i: int, e: int) -> bool:
                 _collinear(w, lim, i, k, ex, ey, kx, ky):
             return True
     return False
+
+
+@kernel
+def _corner_doorway(sc: _Beams, w: _Walls, lim: _Limits, i: int, j: int, ax: float,
+                    ay: float, bx: float, by: float) -> int:
+    """A doorway at a corner between the left end ``a`` of wall ``i`` and the right end
+    ``b`` of wall ``j`` (module docstring): ``b`` within ``collinear_dist`` of the line of
+    ``i`` (or ``a`` of the line of ``j``), the other wall at 30° or more to it, the door's
+    wall bounding the room at its far end. Returns the disposition code (left or right:
+    the doorway abuts the other wall), −1 for none."""
+    ci, si = math.cos(w.alpha[i]), math.sin(w.alpha[i])
+    cj, sj = math.cos(w.alpha[j]), math.sin(w.alpha[j])
+    if abs(ci * sj - si * cj) < _SIN30:
+        return -1
+    left_b = math.atan2(by - sc.oy, bx - sc.ox) > math.atan2(ay - sc.oy, ax - sc.ox)
+    if abs(bx * ci + by * si - w.rho[i]) <= lim.collinear_dist:
+        # the door in the line of wall i, abutting wall j where j ends
+        if _length(w, i) >= lim.min_wall_abutting and _bounded_end(sc, w, lim, i, 0):
+            return 1 if left_b else 2
+    elif abs(ax * cj + ay * sj - w.rho[j]) <= lim.collinear_dist:
+        if _length(w, j) >= lim.min_wall_abutting and _bounded_end(sc, w, lim, j, 1):
+            return 2 if left_b else 1
+    return -1
 
 
 @kernel
@@ -713,13 +755,18 @@ def _detect(beams: tuple, walls: tuple, limits: tuple):
             bx, by = jb.pt[b, 0], jb.pt[b, 1]
             if not (lim.min_width <= distance(bx - ax, by - ay) <= lim.max_width):
                 continue
-            if not _collinear(w, lim, jb.line[a], jb.line[b], ax, ay, bx, by):
-                continue
-            if not (_bounded_end(sc, w, lim, jb.line[a], 0) or
-                    _bounded_end(sc, w, lim, jb.line[b], 1)):
-                continue  # two things standing in the room, side by side
-            cov_b = _line_point_cov(w, jb.line[b], bx, by, jb.var[b])
-            nf = _add(found, nf, sc, lim, ax, ay, cov_a, bx, by, cov_b, middle)
+            i, j = jb.line[a], jb.line[b]
+            if _collinear(w, lim, i, j, ax, ay, bx, by):
+                if not (_bounded_end(sc, w, lim, i, 0) or _bounded_end(sc, w, lim, j, 1)):
+                    continue  # two things standing in the room, side by side
+                code = middle
+            else:
+                # a corner: one wall's line runs on to the other wall's end
+                code = _corner_doorway(sc, w, lim, i, j, ax, ay, bx, by)
+                if code < 0:
+                    continue
+            cov_b = _line_point_cov(w, j, bx, by, jb.var[b])
+            nf = _add(found, nf, sc, lim, ax, ay, cov_a, bx, by, cov_b, code)
     # left and right: a wall end and a point within a side wall
     for a in range(nj):
         if _length(w, jb.line[a]) >= lim.min_wall_abutting:
