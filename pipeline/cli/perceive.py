@@ -1,6 +1,12 @@
 """``wheelchair-twin perceive LOG``: lines, corners and doorways of every scan of a real
 laser log (CARMEN ``FLASER`` lines, e.g. the Intel lab and ACES logs), with counts and
-timings, and pictures of the scans in which doorways were found (paper §II-B)."""
+timings, and pictures of the scans in which doorways were found (paper §II-B).
+
+Each doorway is also looked for again in the other scans, by the log's corrected poses
+(:mod:`pipeline.perception.reobservation`): the summary gives the fraction re-observed in
+at least 3 other scans and the number seen only once, the pictures mark the one-off
+doorways, and ``--json`` lists every scan's doorways in the laser frame with their
+re-observations."""
 
 from __future__ import annotations
 
@@ -26,10 +32,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_perceive)
 
 
+def _per_scan(scans, doors, reobs) -> list[dict]:
+    """Every scan's doorways (laser frame) with their re-observations, for ``--json``."""
+    counts = iter(reobs.count.tolist())
+    out = []
+    for i, (s, ds) in enumerate(zip(scans, doors, strict=True)):
+        rows = []
+        for d in ds:
+            c = next(counts)
+            rows.append({"midpoint": d.midpoint.tolist(), "width": d.width,
+                         "jambs": d.jambs.tolist(), "disposition": d.disposition,
+                         "reobserved_in": c, "reobserved": c >= reobs.min_scans})
+        out.append({"scan": i, "t": s.t, "doorways": rows})
+    return out
+
+
 def cmd_perceive(args: argparse.Namespace) -> int:
-    from wheelchair_twin.pipeline.perception.carmen import REAL_PARAMS, read_scans
+    from wheelchair_twin.pipeline.perception.carmen import REAL_PARAMS, read_log
     from wheelchair_twin.pipeline.perception.doorway import detect_all
     from wheelchair_twin.pipeline.perception.features import FeatureParams, extract
+    from wheelchair_twin.pipeline.perception.reobservation import reobservation
     from wheelchair_twin.pipeline.warmup import warm_up
     from wheelchair_twin.twin.atomic import atomic_write_text
 
@@ -40,7 +62,7 @@ def cmd_perceive(args: argparse.Namespace) -> int:
         raise InputError("<argument>", "--max-plots", "must not be negative")
     if args.json and Path(args.json).suffix.lower() != ".json":
         raise InputError(args.json, "--json", "use a .json file name")
-    scans = read_scans(path)
+    scans, poses = read_log(path)
     if not scans:
         raise InputError(path, "FLASER", "no laser scans in the file")
     params = FeatureParams() if args.twin_params else REAL_PARAMS
@@ -48,6 +70,7 @@ def cmd_perceive(args: argparse.Namespace) -> int:
     lines = corners = 0
     kinds: Counter[str] = Counter()
     with_doors = []
+    every: list[list] = []
     t_extract = t_detect = 0.0
     for i, s in enumerate(scans):
         t0 = time.perf_counter()
@@ -59,20 +82,30 @@ def cmd_perceive(args: argparse.Namespace) -> int:
         lines += f.n_lines
         corners += f.n_corners
         kinds.update(d.disposition for d in doors)
+        every.append(doors)
         if doors:
             with_doors.append((i, f, doors))
     n = len(scans)
+    reobs = reobservation(every, poses)
+    per_scan = _per_scan(scans, every, reobs)
     doc = {
         "log": str(path), "scans": n, "beams": int(scans[0].ranges.size),
         "lines_per_scan": lines / n, "corners_per_scan": corners / n,
         "doors": sum(kinds.values()), "scans_with_doors": len(with_doors),
         "doors_by_disposition": dict(sorted(kinds.items())),
         "extract_ms_per_scan": 1e3 * t_extract / n, "detect_ms_per_scan": 1e3 * t_detect / n,
+        "reobserved_fraction": reobs.fraction_reobserved, "seen_once": reobs.seen_once,
+        "reobservation": {"radius_m": reobs.radius, "min_scans": reobs.min_scans,
+                          "poses": "the log's (corrected) FLASER poses"},
+        "per_scan": per_scan,
     }
     print(f"{path.name}: {n} scans of {doc['beams']} beams")
     print(f"  lines    {doc['lines_per_scan']:.1f} a scan, corners {doc['corners_per_scan']:.1f}")
     by = ", ".join(f"{k} {v}" for k, v in doc["doors_by_disposition"].items()) or "none"
     print(f"  doorways {doc['doors']} in {len(with_doors)} scans ({by})")
+    print(f"  seen again {100 * reobs.fraction_reobserved:.0f} % in ≥ {reobs.min_scans} other "
+          f"scans (within {reobs.radius:.2f} m, by the log's poses), {reobs.seen_once} only "
+          "once")
     print(f"  time     extraction {doc['extract_ms_per_scan']:.3f} ms, doorways "
           f"{doc['detect_ms_per_scan']:.3f} ms a scan")
     if args.plot and with_doors and args.max_plots:
@@ -82,8 +115,10 @@ def cmd_perceive(args: argparse.Namespace) -> int:
         picks = [with_doors[round(j * (len(with_doors) - 1) / max(k - 1, 1))] for j in range(k)]
         out = Path(args.plot)
         for i, f, doors in picks:
+            once = [d["reobserved_in"] == 0 for d in per_scan[i]["doorways"]]
             plot_scan(scans[i], f, doors, out / f"scan-{i:05d}.png",
-                      title=f"{path.name}, scan {i}: {len(doors)} doorway(s)")
+                      title=f"{path.name}, scan {i}: {len(doors)} doorway(s), "
+                            f"{sum(once)} seen only once", once=once)
         print(f"  pictures {k} in {out}/")
     if args.json:
         atomic_write_text(args.json, json.dumps(doc, indent=2) + "\n")

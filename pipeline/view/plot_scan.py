@@ -1,7 +1,8 @@
 """One laser scan drawn in the laser frame with what perception made of it (matplotlib,
 Agg backend): the returns, the extracted segments, the corners (concave ○, convex △) and
 the doorways — jambs, middle point and its 2-σ ellipse, labelled with the disposition and
-width (paper §II-B, Fig. 3)."""
+width (paper §II-B, Fig. 3); doorways no other scan re-detects (``once``) dashed, in
+orange."""
 
 from __future__ import annotations
 
@@ -17,8 +18,10 @@ from wheelchair_twin.twin.observation import Scan
 
 
 def plot_scan(scan: Scan, f: Features, doors: Sequence[Doorway], path: str | Path,
-              title: str = "", within: float = 8.0) -> Path:
-    """Write the picture of ``scan`` as PNG (returns farther than ``within`` m left out)."""
+              title: str = "", within: float = 8.0,
+              once: Sequence[bool] | None = None) -> Path:
+    """Write the picture of ``scan`` as PNG (returns farther than ``within`` m left out);
+    ``once[k]`` marks doorway ``k`` as seen in this scan only."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -38,16 +41,20 @@ def plot_scan(scan: Scan, f: Features, doors: Sequence[Doorway], path: str | Pat
                 label="concave corner")
         ax.plot(c[f.convex, 0], c[f.convex, 1], "^", mfc="none", color="k", ms=8,
                 label="convex corner")
-    for k, d in enumerate(doors):
+    once = list(once) if once is not None else [False] * len(doors)
+    labelled: set[bool] = set()
+    for d, single in zip(doors, once, strict=True):
         j = d.jambs - o
         m = d.midpoint - o
-        ax.plot(j[:, 0], j[:, 1], "-", color="tab:red", lw=3,
-                label="doorway" if k == 0 else None)
-        ax.plot(*m, "*", color="tab:red", ms=12)
+        color = "tab:orange" if single else "tab:red"
+        label = None if single in labelled else ("doorway seen once" if single else "doorway")
+        labelled.add(single)
+        ax.plot(j[:, 0], j[:, 1], "--" if single else "-", color=color, lw=3, label=label)
+        ax.plot(*m, "*", color=color, ms=12)
         e = ellipse(m, d.covariance)
-        ax.plot(e[:, 0], e[:, 1], "-", color="tab:red", lw=1)
-        ax.annotate(f"{d.disposition} {d.width:.2f} m", m, textcoords="offset points",
-                    xytext=(6, 6), color="tab:red", fontsize=9)
+        ax.plot(e[:, 0], e[:, 1], "-", color=color, lw=1)
+        ax.annotate(f"{d.disposition} {d.width:.2f} m" + (" (once)" if single else ""), m,
+                    textcoords="offset points", xytext=(6, 6), color=color, fontsize=9)
     ax.plot(0, 0, ">", color="tab:green", ms=10, label="laser")
     ax.set_title(title)
     ax.set_aspect("equal")

@@ -61,3 +61,33 @@ def test_perceive_missing_and_empty_logs(tmp_path, capsys):
     empty.write_text("# nothing\n")
     assert main(["perceive", str(empty)]) == 2
     assert "no laser scans" in capsys.readouterr().err
+
+
+def test_perceive_reobservation_and_json_per_scan(tmp_path, capsys):
+    """Three scans see the door from poses 0.1 m apart: each doorway is re-detected at the
+    same place (by the log's poses) in the two other scans — re-observed in 2, fewer than
+    3, so not counted as re-observed, and none seen only once. A fourth scan, from a pose
+    the log puts 1 m off, sees the same door at a place no other scan does."""
+    log = tmp_path / "room.log"
+    _carmen(log)
+    lines = log.read_text().splitlines()
+    tok = lines[-1].split()
+    tok[2 + 180] = "3"  # the last scan's x pose field moved 1 m: its doorway is elsewhere
+    lines.append(" ".join(tok))
+    log.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "p.json"
+    assert main(["perceive", str(log), "--json", str(out), "--plot", str(tmp_path / "p")]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["scans"] == 4 and len(doc["per_scan"]) == 4
+    rows = [r for s in doc["per_scan"] for r in s["doorways"]]
+    assert [s["scan"] for s in doc["per_scan"]] == [0, 1, 2, 3]
+    assert [s["t"] for s in doc["per_scan"]][:3] == [0.0, 0.2, 0.4]
+    assert [r["reobserved_in"] for r in rows] == [2, 2, 2, 0]
+    assert not any(r["reobserved"] for r in rows)
+    assert doc["reobserved_fraction"] == 0.0 and doc["seen_once"] == 1
+    r0 = rows[0]
+    assert r0["disposition"] == "middle" and abs(r0["width"] - 0.9) < 0.1
+    # in the laser frame: the door 4 m ahead of the first pose (2, 1), looking along +y
+    assert np.allclose(r0["midpoint"], [4.0, 0.05], atol=0.08)
+    assert np.allclose(np.mean(r0["jambs"], axis=0), r0["midpoint"])
+    assert "1 only once" in capsys.readouterr().out
