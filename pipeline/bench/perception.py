@@ -10,7 +10,15 @@
   features in the state (``"20"``, ``"50"``, ``"200"``), one core, median of repeats; on
   the real logs (``../shared/data/laser``, when present) ours and the baseline side by
   side: ``real_{intel,aces}_explained[_baseline]``, ``…_ms_per_scan[_baseline]`` and
-  ``…_speedup_vs_baseline``.
+  ``…_speedup_vs_baseline``; ``doorway_ms``, the doorway detection of one scan.
+* :func:`bench_doors`: doorway detection in cluttered rooms (issue 14), on the benchmark of
+  the checkout's ``tests/support/clutter2d.py`` (rooms, laser and ground truth made
+  independently of the twin and the detector; absent from an installed wheel, and then
+  so are these keys), on seeds the detector was not tuned on, per dropout level
+  (``"0%"``, ``"5%"``, ``"10%"``): ``door_recall`` (of the fully visible doors, the
+  fraction detected in one scan) and ``door_false_per_scan`` (doorways matching no door,
+  a scan), and the same after confirmation over scan sequences,
+  ``door_confirmed_recall`` and ``door_confirmed_false_per_scan``.
 """
 
 from __future__ import annotations
@@ -157,6 +165,70 @@ def bench_extract(repeat: int = 2000) -> float:
     return float(np.median(best))
 
 
+def bench_doorway(repeat: int = 2000) -> float:
+    """Median-of-5 time (ms) of :func:`detect_all` on the bench scan's features."""
+    from wheelchair_twin.pipeline.perception.doorway import detect_all
+
+    sc = _bench_scan(np.random.default_rng(0))
+    f = extract(sc)
+    detect_all(sc, f)
+    best = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(repeat // 5):
+            detect_all(sc, f)
+        best.append((time.perf_counter() - t0) / (repeat // 5) * 1e3)
+    return float(np.median(best))
+
+
+def _clutter():
+    """The checkout's ``tests/support/clutter2d.py`` as a module, or ``None``."""
+    import importlib
+    import sys
+    from pathlib import Path
+
+    support = Path(__file__).resolve().parents[2] / "tests" / "support"
+    if not (support / "clutter2d.py").is_file():
+        return None
+    if str(support) not in sys.path:
+        sys.path.insert(0, str(support))
+    return importlib.import_module("clutter2d")
+
+
+#: benchmark seeds the detector was not tuned on (tuned on rooms 0-399, sequences 0-199)
+DOOR_ROOMS = range(10000, 10200)
+DOOR_SEQUENCES = range(10000, 10100)
+
+
+def bench_doors(rooms=DOOR_ROOMS, sequences=DOOR_SEQUENCES) -> dict:
+    """``door_recall``, ``door_false_per_scan`` (one scan) and ``door_confirmed_recall``,
+    ``door_confirmed_false_per_scan`` (confirmed over sequences), each per dropout level;
+    empty without the checkout's benchmark."""
+    cl = _clutter()
+    if cl is None:
+        return {}
+    from wheelchair_twin.pipeline.perception.door_confirmation import DoorConfirmation
+    from wheelchair_twin.pipeline.perception.doorway import detect_all
+
+    def doorways(scan):
+        return detect_all(scan, extract(scan))
+
+    def midpoints(scan):
+        return np.array([d.midpoint for d in doorways(scan)]).reshape(-1, 2)
+
+    out: dict = {k: {} for k in ("door_recall", "door_false_per_scan", "door_confirmed_recall",
+                                  "door_confirmed_false_per_scan")}
+    for dropout in (0.0, 0.05, 0.10):
+        key = f"{round(100 * dropout)}%"
+        one = cl.benchmark(midpoints, rooms, dropout)
+        seq = cl.sequence_benchmark(doorways, DoorConfirmation, sequences, dropout)
+        out["door_recall"][key] = one.recall
+        out["door_false_per_scan"][key] = one.false_per_scan
+        out["door_confirmed_recall"][key] = seq.recall
+        out["door_confirmed_false_per_scan"][key] = seq.false_per_scan
+    return out
+
+
 def bench_slam(counts=(20, 50, 200), observed: int = 20, repeat: int = 50) -> dict:
     """Time (ms) of one SLAM step (predict + update with ``observed`` features) with
     ``n`` features in the state, for each ``n`` in ``counts``."""
@@ -201,9 +273,11 @@ def bench_real(repeat: int = 3) -> dict:
 
 
 def run() -> dict:
-    """Bench rows for ``wheelchair-twin bench``: ``extract_ms``, ``slam_ms`` and, when the
-    real logs are found, the ``real_*`` rows of :func:`bench_real`."""
+    """Bench rows for ``wheelchair-twin bench``: ``extract_ms``, ``doorway_ms``,
+    ``slam_ms``, the ``door_*`` rows of :func:`bench_doors` and, when the real logs are
+    found, the ``real_*`` rows of :func:`bench_real`."""
     from wheelchair_twin.pipeline.warmup import warm_up
 
     warm_up()  # compile or load the kernels outside the timed blocks
-    return {"extract_ms": bench_extract(), "slam_ms": bench_slam(), **bench_real()}
+    return {"extract_ms": bench_extract(), "doorway_ms": bench_doorway(),
+            "slam_ms": bench_slam(), **bench_doors(), **bench_real()}

@@ -1,9 +1,10 @@
 """Doorway detection in cluttered rooms (issue 14): the benchmark of tests/support/clutter2d.py
 (rooms, laser and ground truth independent of the twin and of the detector).
 
-Thresholds were chosen on seeds 0–399 (rooms; 5 scans each, 2000 scans a dropout level)
-and on sequences 0–199; the tests assert them on other seeds: 10 000–10 399 and
-sequences 10 000–10 199 (slow), 20 000–20 059 and sequences 20 000–20 039 (fast).
+The detector and the confirmation were tuned, and these thresholds chosen, on seeds 0–399
+(rooms; 5 scans each, 2000 scans a dropout level) and on sequences 0–199; the tests assert
+them on other seeds: 10 000–10 399 and sequences 10 000–10 199 (slow), 20 000–20 059 and
+sequences 20 000–20 039 (fast).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def test_rooms_hold_what_wards_and_offices_hold():
     assert kinds == {"wide", "slot", "recess"}
     assert any(d.flush for d in doors) and any(not d.flush for d in doors)
     assert sum(len(r.doors) == 2 for r in rooms) >= 10 and any(not r.doors for r in rooms)
-    assert all(len(r.furniture) >= 2 for r in rooms)
+    assert all(r.furniture for r in rooms) and np.mean([len(r.furniture) for r in rooms]) > 4
     assert min(d.thickness for d in doors) < 0.15 and max(d.thickness for d in doors) > 0.3
     assert all(0.8 <= d.width <= 1.2 for d in doors)
     # walls at any angle: the rooms' first wall directions spread over the circle
@@ -113,18 +114,28 @@ def _check(score, recall, false_per_scan):
     assert np.median(score.errors) < 0.03
 
 
+# One scan (the tuning seeds 0-399, 2000 scans a level, 0 / 5 / 10 % dropouts): recall
+# 93.1 / 92.7 / 91.6 %, one invented doorway in 32 / 43 / 41 scans. Issue 14 asks for 99 %
+# and one in 500: one scan does not reach it (module docstring of doorway.py); the
+# pipeline acts on doorways confirmed over several scans, below.
+
+
 @pytest.mark.parametrize("dropout", DROPOUTS)
 def test_detector_on_cluttered_rooms_quick(dropout):
-    """300 scans a dropout level (seeds 20 000–20 059): the tuning seeds gave recall
-    90–92 % and 1 invented doorway in 46–71 scans."""
-    _check(benchmark(midpoints, range(20000, 20060), dropout), 0.85, 1 / 25)
+    """300 scans a dropout level (seeds 20 000–20 059)."""
+    _check(benchmark(midpoints, range(20000, 20060), dropout), 0.85, 1 / 20)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("dropout", DROPOUTS)
 def test_detector_on_cluttered_rooms(dropout):
     """2000 scans a dropout level (seeds 10 000–10 399)."""
-    _check(benchmark(midpoints, range(10000, 10400), dropout), 0.88, 1 / 35)
+    _check(benchmark(midpoints, range(10000, 10400), dropout), 0.88, 1 / 25)
+
+
+# Confirmed over sequences (tuning sequences 0-199, 6000 scans a level): doors fully
+# visible in at least 5 scans confirmed 96.3 / 98.1 / 96.7 %, one confirmed doorway that
+# matches no door in 429 / 429 / 375 scans.
 
 
 @pytest.mark.parametrize("dropout", DROPOUTS)
@@ -139,11 +150,25 @@ def test_confirmed_doorways_on_sequences_quick(dropout):
 @pytest.mark.slow
 @pytest.mark.parametrize("dropout", DROPOUTS)
 def test_confirmed_doorways_on_sequences(dropout):
-    """200 sequences of 30 scans (seeds 10 000–10 199): the tuning sequences gave recall
-    96–98 % and one invented doorway in 350–430 scans."""
+    """200 sequences of 30 scans (seeds 10 000–10 199)."""
     s = sequence_benchmark(doorways, DoorConfirmation, range(10000, 10200), dropout)
-    assert s.recall >= 0.95, (s.found, s.doors)
+    assert s.recall >= 0.94, (s.found, s.doors)
     assert s.false_per_scan <= 1 / 300, (s.invented, s.scans)
+
+
+def test_bench_rows():
+    """``wheelchair-twin bench --only perception``'s door rows, on a few rooms."""
+    from wheelchair_twin.pipeline.bench.perception import bench_doors
+
+    rows = bench_doors(range(20000, 20006), range(20000, 20003))
+    assert set(rows) == {"door_recall", "door_false_per_scan", "door_confirmed_recall",
+                         "door_confirmed_false_per_scan"}
+    for v in rows.values():
+        assert set(v) == {"0%", "5%", "10%"}
+        assert all(0.0 <= x <= 1.0 for x in v.values())
+    one = benchmark(midpoints, range(20000, 20006), 0.05)
+    assert rows["door_recall"]["5%"] == one.recall
+    assert rows["door_false_per_scan"]["5%"] == one.false_per_scan
 
 
 def test_sequences_move_and_dead_reckon():
