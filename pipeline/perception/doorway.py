@@ -76,7 +76,7 @@ products) costs a call (≈1 µs) for a few flops: :func:`detect_all` makes one 
 :func:`_detect` (the jambs :func:`_jambs`, the middle disposition in its loop over jamb
 pairs, left and right in :func:`_abutting`, each candidate through :func:`_add` and
 :func:`_clear`, then closest first), ≈0.02 ms a scan. The kernels read the scan, the lines
-and the settings as three records (:class:`_Beams`, :class:`_Walls`, :class:`_Limits`) and
+and the settings as three records (:class:`_Beams`, :class:`_Lines`, :class:`_Limits`) and
 write one row of an array per doorway (:class:`_Found`), from which the wrapper builds the
 :class:`Doorway` records.
 """
@@ -209,8 +209,20 @@ class _Beams(NamedTuple):
     valid: np.ndarray  # (n,) which beams are valid returns
 
 
+class _Lines(NamedTuple):
+    """The scan's lines and corners as :func:`_detect` receives them (:class:`Features`)."""
+
+    rho: np.ndarray  # (m,) ρ
+    alpha: np.ndarray  # (m,) α
+    cov: np.ndarray  # (m, 2, 2) covariance of (ρ, α)
+    ends: np.ndarray  # (m, 2, 2) end points, in scan order
+    beams: np.ndarray  # (m, 2) first and last beam
+    corner_lines: np.ndarray  # (c, 2) the two lines of each corner
+    convex: np.ndarray  # (c,) whether it is convex
+
+
 class _Walls(NamedTuple):
-    """The scan's lines (:class:`Features`)."""
+    """The scan's lines as the kernels read them."""
 
     rho: np.ndarray  # (m,) ρ
     alpha: np.ndarray  # (m,) α
@@ -280,23 +292,16 @@ def detect_all(scan: Scan, f: Features, params: DoorParams | None = None) -> lis
     """Every doorway in the scan, closest first (paper §II-B, Fig. 3)."""
     sc = _Beams(as_f64(scan.ranges), as_f64(scan.angles), float(f.origin[0]),
                 float(f.origin[1]), as_f64(f.xy), np.ascontiguousarray(f.valid, np.bool_))
-    walls = _Walls(as_f64(f.rho), as_f64(f.alpha), as_f64(f.line_cov), as_f64(f.endpoints),
-                   np.ascontiguousarray(f.beams, np.int64), _corner_ends(f))
+    walls = _Lines(as_f64(f.rho), as_f64(f.alpha), as_f64(f.line_cov), as_f64(f.endpoints),
+                   np.ascontiguousarray(f.beams, np.int64),
+                   np.ascontiguousarray(f.corner_lines, np.int64),
+                   np.ascontiguousarray(f.convex, np.bool_))
     rec, disp = _detect(tuple(sc), tuple(walls), _limits(params or _DEFAULT_PARAMS))
     return [
         Doorway(rec[k, _MID:_WIDTH], float(rec[k, _WIDTH]), rec[k, _COV:_JAMBS].reshape(2, 2),
                 _DISPOSITIONS[d], rec[k, _JAMBS:_NORMAL].reshape(2, 2), rec[k, _NORMAL:_NREC])
         for k, d in enumerate(disp.tolist())
     ]
-
-
-def _corner_ends(f: Features) -> np.ndarray:
-    """(m, 2) the corner at each end of each segment (:class:`_Walls`)."""
-    out = np.zeros((f.n_lines, 2), np.int64)
-    kind = np.where(f.convex, 2, 1)
-    out[f.corner_lines[:, 0], 1] = kind  # a corner joins the last end of one segment
-    out[f.corner_lines[:, 1], 0] = kind  # and the first end of the next
-    return out
 
 
 @lru_cache(maxsize=16)
@@ -639,7 +644,15 @@ def _runs_on(
 ) -> bool:
     """Whether a return on the line (n_j, ρ_j) lies more than ``behind`` behind the line
     through ``b`` with normal ``dn`` and within ``within`` of ``b``."""
-    for k in range(sc.valid.size):
+    # only beams whose bearing lies within `within` of b's can reach that far
+    rb = distance(bx - sc.ox, by - sc.oy)
+    k0, k1 = 0, sc.valid.size
+    if rb > within:
+        ab = math.atan2(by - sc.oy, bx - sc.ox)
+        half = math.asin(within / rb)
+        k0 = np.searchsorted(sc.ang, ab - half)
+        k1 = np.searchsorted(sc.ang, ab + half, side="right")
+    for k in range(k0, k1):
         if not sc.valid[k]:
             continue
         px, py = sc.xy[k, 0], sc.xy[k, 1]
@@ -735,8 +748,14 @@ def _detect(beams: tuple, walls: tuple, limits: tuple):
     """Every doorway of one scan, closest first: ``(rec, disp)`` with one row of ``rec``
     per doorway (midpoint, width, covariance, jambs, normal; ``_MID`` … ``_NORMAL``) and
     its disposition code (``_DISPOSITIONS``). The arguments are the fields of
-    :class:`_Beams`, :class:`_Walls` and :class:`_Limits`."""
-    sc, w, lim = _Beams(*beams), _Walls(*walls), _Limits(*limits)
+    :class:`_Beams`, :class:`_Lines` and :class:`_Limits`."""
+    sc, ln, lim = _Beams(*beams), _Lines(*walls), _Limits(*limits)
+    corner = np.zeros((ln.rho.size, 2), np.int64)
+    for k in range(ln.convex.size):
+        kind = 2 if ln.convex[k] else 1
+        corner[ln.corner_lines[k, 0], 1] = kind  # a corner joins the last end of one
+        corner[ln.corner_lines[k, 1], 0] = kind  # segment and the first end of the next
+    w = _Walls(ln.rho, ln.alpha, ln.cov, ln.ends, ln.beams, corner)
     jb = _jambs(sc, w, lim)
     nj, m = jb.line.size, w.rho.size
     cap = nj * (nj + m) + 1  # at most one doorway per candidate pair
