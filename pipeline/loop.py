@@ -3,7 +3,16 @@
 :class:`DoorCrossing` is the pipeline as it would run on the chair: it sees the laser scan
 and the encoders, nothing else (paper Fig. 1). Its phases:
 
-``search``  no doorway yet: turn slowly in place (up to one turn) looking for one;
+``search``  no doorway yet: turn slowly in place (up to one turn) looking for one. The
+            SLAM starts at the first doorway detected, its frame the chair's pose then
+            (paper §II-D), and the chair sets off; the doorway must then be *confirmed in
+            the SLAM frame* — seen at the same place in 3 scans
+            (:mod:`pipeline.perception.door_confirmation`) — within ``confirm_scans``
+            scans, or the SLAM is dropped and the search resumes. Confirming first and
+            starting after would start every run 0.2 s later; this way a real doorway's
+            run is the same as without confirmation, and a doorway invented by one scan
+            costs the chair the few millimetres a trajectory starting at rest covers in
+            0.4 s;
 ``track``   a doorway is in the SLAM state; follow the planned trajectory with the
             switching adaptive controller, replanning without stopping each time the
             chair reaches the node nearest to it (paper §II-C). A replan whose only
@@ -34,7 +43,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from wheelchair_twin.pipeline.control import AdaptiveController, Gains, Reference
-from wheelchair_twin.pipeline.perception.doorway import DoorParams, Doorway, detect
+from wheelchair_twin.pipeline.perception.door_confirmation import ConfirmParams, DoorConfirmation
+from wheelchair_twin.pipeline.perception.doorway import DoorParams, Doorway, detect_all
 from wheelchair_twin.pipeline.perception.features import FeatureParams, Features, extract
 from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
 from wheelchair_twin.pipeline.planning.trajectory import DesiredState, Limits, build_trajectory
@@ -53,6 +63,8 @@ class LoopConfig:
     planner: PlannerParams = field(default_factory=lambda: PlannerParams(beyond=1.4, approach=1.6))
     features: FeatureParams = field(default_factory=FeatureParams)
     door: DoorParams = field(default_factory=DoorParams)
+    confirm: ConfirmParams = field(default_factory=ConfirmParams)
+    confirm_scans: int = 5  # scans from the first detection in which it must be confirmed
     localization: str = "slam"  # "slam" (paper §II-D) or "odometry" (encoders only)
     slam_odometry: str = "command"  # SLAM prediction: "command" (paper) or "encoders"
     adapt: bool = True  # adaptation of θ̂ on (paper §II-E 3) or off (fixed θ̂0)
@@ -100,6 +112,7 @@ class DoorCrossing:
         self.controller = AdaptiveController(cfg.gains, a=chair.control_point)
         self.controller.adapt = cfg.adapt
         self.localizer = self._make_localizer()
+        self.confirmation: DoorConfirmation | None = None  # until the doorway is confirmed
         self.phase = "search"
         self.path: Path | None = None
         self.plans: list[Path] = []
@@ -160,7 +173,8 @@ class DoorCrossing:
             uses_commands = cfg.localization == "slam" and cfg.slam_odometry == "command"
             self.localizer.predict(*(self._last_cmd if uses_commands else period_uw), DT)
         feats = extract(scan, cfg.features) if scan is not None else None
-        door = detect(scan, feats, cfg.door) if feats is not None else None
+        doors = detect_all(scan, feats, cfg.door) if feats is not None else []
+        door = doors[0] if doors else None
         self.features, self.doorway = feats, door
         if not self.started:
             if door is None:
@@ -169,8 +183,11 @@ class DoorCrossing:
             self.detected_at = t
             self._door_normal = np.asarray(door.normal, float)
             self.phase = "track"
+            self.confirmation = DoorConfirmation(cfg.confirm)
         else:
             self.localizer.update(feats, door)
+        if self.confirmation is not None and not self._confirmed(t, doors):
+            return self._abandon()
         if self.phase == "done":
             return self._command(0.0, 0.0)
         pose_h = self.pose_h()
@@ -336,6 +353,32 @@ class DoorCrossing:
         inside = (along > -rear - cfg.footprint_margin) & \
             (along < front + cfg.footprint_margin) & (np.abs(across) < half)
         return bool(inside.any())
+
+    def _confirmed(self, t: float, doors: list[Doorway]) -> bool:
+        """Feed this scan's doorways to the confirmation (SLAM frame); ``False`` once the
+        SLAM's doorway has gone ``confirm_scans`` scans unconfirmed (module docstring)."""
+        conf = self.confirmation
+        conf.update(t, self.localizer.pose, doors)
+        door_g = np.asarray(self.localizer.door, float)
+        if any(float(np.hypot(*(c.midpoint - door_g))) <= conf.params.gate
+               for c in conf.confirmed):
+            self.confirmation = None  # confirmed: the pipeline acts on it
+            return True
+        return round((t - self.detected_at) / DT) + 1 < self.config.confirm_scans
+
+    def _abandon(self) -> tuple[float, float]:
+        """The doorway was not confirmed: drop the SLAM and its plans, search again (come
+        gently to rest first)."""
+        self.localizer = self._make_localizer()
+        self.confirmation = None
+        self.detected_at = None
+        self.path = None
+        self._door_normal = self._planned_door = None
+        self.phase = "search"
+        du = self.config.stop_decel * DT
+        u_last, w_last = self._last_cmd
+        return self._command(math.copysign(max(0.0, abs(u_last) - du), u_last),
+                             math.copysign(max(0.0, abs(w_last) - 2 * du), w_last))
 
     def _search(self) -> tuple[float, float]:
         self.phase = "search"

@@ -113,3 +113,47 @@ def test_confirm_hits_parameter(hits):
     for i, pose in enumerate(_poses(hits)):
         conf.update(0.1 * i, pose, [_doorway(pose)])
         assert bool(conf.confirmed) == (i == hits - 1)
+
+
+def _pipeline_with(monkeypatch, seen):
+    """The loop in the twin's door-middle room, its detector replaced: ``seen(k)`` says
+    whether the k-th scan shows an invented doorway 2.5 m ahead (and nothing else)."""
+    from wheelchair_twin.pipeline import loop
+    from wheelchair_twin.twin.scenario import load
+    from wheelchair_twin.twin.sim import Twin
+
+    fake = Doorway(np.array([2.5, 0.3]), 0.9, 1e-4 * np.eye(2), "middle",
+                   np.array([[2.5, 0.75], [2.5, -0.15]]), np.array([1.0, 0.0]))
+    calls = []
+
+    def detect_all_fake(scan, f, params=None):
+        calls.append(1)
+        return [fake] if seen(len(calls) - 1) else []
+
+    monkeypatch.setattr(loop, "detect_all", detect_all_fake)
+    tw = Twin(load("door-middle"), seed=0)
+    return tw, loop.DoorCrossing(tw.chair, loop.LoopConfig())
+
+
+def test_loop_drops_a_doorway_one_scan_invented(monkeypatch):
+    """Seen in the first scan only: the SLAM starts, the doorway is not confirmed within
+    confirm_scans scans, the SLAM is dropped and the chair searches again."""
+    tw, pipe = _pipeline_with(monkeypatch, lambda k: k == 0)
+    obs = tw.reset()
+    phases = []
+    for _ in range(8):
+        obs = tw.step(*pipe.step(obs))
+        phases.append((pipe.phase, pipe.started))
+    assert phases[0][1] and all(started for _, started in phases[:4])
+    assert phases[4:] == [("search", False)] * 4
+    assert pipe.confirmation is None
+
+
+def test_loop_acts_on_a_confirmed_doorway(monkeypatch):
+    """Seen in every scan: confirmed at the third, the chair tracks on."""
+    tw, pipe = _pipeline_with(monkeypatch, lambda k: True)
+    obs = tw.reset()
+    for k in range(6):
+        obs = tw.step(*pipe.step(obs))
+        assert pipe.started and pipe.phase in ("track", "wait")
+        assert (pipe.confirmation is None) == (k >= 2)
