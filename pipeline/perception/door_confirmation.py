@@ -4,8 +4,8 @@ One scan cannot tell every piece of furniture from a wall (:mod:`.doorway`), and
 doorway sends the chair at a wall. A doorway the pipeline acts on is therefore one seen
 *at the same place in a fixed frame* in several scans: the paper keeps the doorway's
 middle point in the global frame with its covariance (§II-B, §II-D); here each candidate
-doorway is kept in whatever fixed frame the caller's poses are in — the odometry frame
-before the SLAM exists, the SLAM frame after.
+doorway is kept in whatever fixed frame the caller's poses are in — the SLAM frame in the
+closed loop (:mod:`pipeline.loop`), the odometry frame of a chair that has no map yet.
 
 Per scan (:meth:`DoorConfirmation.update`), with the chair's pose ``(x, y, ψ)`` in the
 fixed frame and the scan's doorways in the chair frame:
