@@ -12,9 +12,8 @@
   side: ``real_{intel,aces}_explained[_baseline]``, ``…_ms_per_scan[_baseline]`` and
   ``…_speedup_vs_baseline``; ``doorway_ms``, the doorway detection of one scan.
 * :func:`bench_doors`: doorway detection in cluttered rooms (issue 14), on the benchmark of
-  the checkout's ``tests/support/clutter2d.py`` (rooms, laser and ground truth made
-  independently of the twin and the detector; absent from an installed wheel, and then
-  so are these keys), on seeds the detector was not tuned on, per dropout level
+  :mod:`.clutter2d` (rooms, laser and ground truth made independently of MuJoCo, the
+  twin and the detector), on seeds the detector was not tuned on, per dropout level
   (``"0%"``, ``"5%"``, ``"10%"``): ``door_recall`` (of the fully visible doors, the
   fraction detected in one scan) and ``door_false_per_scan`` (doorways matching no door,
   a scan), and the same after confirmation over scan sequences,
@@ -182,20 +181,6 @@ def bench_doorway(repeat: int = 2000) -> float:
     return float(np.median(best))
 
 
-def _clutter():
-    """The checkout's ``tests/support/clutter2d.py`` as a module, or ``None``."""
-    import importlib
-    import sys
-    from pathlib import Path
-
-    support = Path(__file__).resolve().parents[2] / "tests" / "support"
-    if not (support / "clutter2d.py").is_file():
-        return None
-    if str(support) not in sys.path:
-        sys.path.insert(0, str(support))
-    return importlib.import_module("clutter2d")
-
-
 #: benchmark seeds the detector was not tuned on (tuned on rooms 0-399, sequences 0-199)
 DOOR_ROOMS = range(10000, 10200)
 DOOR_SEQUENCES = range(10000, 10100)
@@ -203,11 +188,8 @@ DOOR_SEQUENCES = range(10000, 10100)
 
 def bench_doors(rooms=DOOR_ROOMS, sequences=DOOR_SEQUENCES) -> dict:
     """``door_recall``, ``door_false_per_scan`` (one scan) and ``door_confirmed_recall``,
-    ``door_confirmed_false_per_scan`` (confirmed over sequences), each per dropout level;
-    empty without the checkout's benchmark."""
-    cl = _clutter()
-    if cl is None:
-        return {}
+    ``door_confirmed_false_per_scan`` (confirmed over sequences), each per dropout level."""
+    from wheelchair_twin.pipeline.bench import clutter2d as cl
     from wheelchair_twin.pipeline.perception.door_confirmation import DoorConfirmation
     from wheelchair_twin.pipeline.perception.doorway import detect_all
 

@@ -59,8 +59,8 @@ def _pipeline_outputs() -> list:
     """Features, doorways and SLAM states of a short drive through three ray-cast rooms
     (one per disposition): every kernel's output, as plain arrays."""
     import numpy as np
-    from raycast2d import cast, room, start_pose
 
+    from wheelchair_twin.pipeline.bench.raycast2d import cast, room, start_pose
     from wheelchair_twin.pipeline.perception.doorway import detect_all
     from wheelchair_twin.pipeline.perception.features import extract
     from wheelchair_twin.pipeline.slam.ekf import Slam

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from raycast2d import box, true_ranges
 
+from wheelchair_twin.pipeline.bench.raycast2d import box, true_ranges
 from wheelchair_twin.pipeline.cli.main import main
 
 

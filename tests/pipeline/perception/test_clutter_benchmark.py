@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from clutter2d import (
+
+from wheelchair_twin.pipeline.bench.clutter2d import (
     Door,
     benchmark,
     clutter_room,
@@ -22,8 +23,7 @@ from clutter2d import (
     sick_scan,
     visible_doors,
 )
-from raycast2d import box
-
+from wheelchair_twin.pipeline.bench.raycast2d import box
 from wheelchair_twin.pipeline.perception.door_confirmation import DoorConfirmation
 from wheelchair_twin.pipeline.perception.doorway import detect_all
 from wheelchair_twin.pipeline.perception.features import extract

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from raycast2d import cast
 from test_doorway import MOUNT, to_chair, wall_room
 
+from wheelchair_twin.pipeline.bench.raycast2d import cast
 from wheelchair_twin.pipeline.perception.door_confirmation import (
     ConfirmParams,
     DoorConfirmation,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from raycast2d import box, cast
 
+from wheelchair_twin.pipeline.bench.raycast2d import box, cast
 from wheelchair_twin.pipeline.perception import doorway as dw
 from wheelchair_twin.pipeline.perception.doorway import DoorParams, detect, detect_all
 from wheelchair_twin.pipeline.perception.features import Features, extract

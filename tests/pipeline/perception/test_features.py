@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from raycast2d import box, cast, room, start_pose
 
+from wheelchair_twin.pipeline.bench.raycast2d import box, cast, room, start_pose
 from wheelchair_twin.pipeline.geometry import wrap
 from wheelchair_twin.pipeline.perception.features import (
     FeatureParams,

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from dense_ekf import CORNER, DOOR, LINE, DenseEkf, h
-from raycast2d import cast, room, start_pose
 
+from wheelchair_twin.pipeline.bench.raycast2d import cast, room, start_pose
 from wheelchair_twin.pipeline.perception.doorway import detect
 from wheelchair_twin.pipeline.perception.features import extract
 from wheelchair_twin.pipeline.slam.ekf import (

@@ -54,8 +54,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
-from raycast2d import beam_angles, true_ranges
 
+from wheelchair_twin.pipeline.bench.raycast2d import beam_angles, true_ranges
 from wheelchair_twin.twin.observation import Scan
 
 MAX_RANGE = 10.0

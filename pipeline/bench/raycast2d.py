@@ -1,4 +1,6 @@
-"""A small analytic 2-D ray caster and room builder for perception and SLAM tests.
+"""A small analytic 2-D ray caster and room builder for perception and SLAM tests and the
+doorway benchmark — independent of MuJoCo and of the twin's rooms, so that perception is
+checked on scans the twin did not make.
 
 Walls are line segments (``(k, 2, 2)`` world coordinates); a thick wall is the four sides
 of a rectangle. :func:`cast` returns a :class:`twin.observation.Scan` with the twin's
