@@ -130,6 +130,7 @@ class _Problem:
         self.n_seg = self.grid.n_segments
         self.nd = 1 if estimate_delay else 0
         self.delay = delay
+        self._last: tuple | None = None
 
     @property
     def n_params(self) -> int:
@@ -148,14 +149,25 @@ class _Problem:
         return self.grid
 
     def evaluate(self, p: np.ndarray, scale: np.ndarray, derivs: bool):
-        """(weighted residuals (K, 2), :class:`Jacobian` or None, shot, grid)."""
-        th, d, x0 = self.unpack(p)
-        grid = self.grid_for(d)
-        shot = shoot(th, grid, x0, derivs=derivs, h=step_length(th, self.h_max))
-        r = (grid.Y - predict(grid, shot)) / scale
+        """(weighted residuals (K, 2), :class:`Jacobian` or None, shot, grid).
+
+        The last simulation is kept: the same p again (the residuals after the Jacobian,
+        another noise scale) simulates nothing.
+        """
+        key = p.tobytes()
+        last = self._last
+        if last is None or last[0] != key or (derivs and last[2] is None):
+            th, d, x0 = self.unpack(p)
+            grid = self.grid_for(d)
+            shot = shoot(th, grid, x0, derivs=derivs, h=step_length(th, self.h_max),
+                         wrt_delay=self.est)
+            Jy = predict_jacobian(grid, shot) if derivs else None
+            last = self._last = (key, grid.Y - predict(grid, shot), Jy, shot, grid)
+        _, e, Jy, shot, grid = last
+        r = e / scale
         if not derivs:
             return r, None, shot, grid
-        Jy = predict_jacobian(grid, shot) / scale[None, :, None]  # (K, 2, 9)
+        Jy = Jy / scale[None, :, None]  # (K, 2, 9)
         cols = list(range(6)) + ([D_COL] if self.est else [])
         seg = np.repeat(np.arange(grid.n_segments), np.diff(grid.meas_seg))
         return r, Jacobian(-Jy[:, :, cols], -Jy[:, :, 7:9], seg, grid.n_segments), shot, grid
@@ -294,16 +306,18 @@ def _levenberg_marquardt(problem: _Problem, p: np.ndarray, scale: np.ndarray,
         if float(np.max(rel)) < REL_STEP or gain < REL_GAIN:
             status = "converged"
             break
-    if status == "converged":
-        p, r, J = _polish(problem, p, r, J, scale, lb, ub)
     return p, status, it
 
 
-def _polish(problem: _Problem, p, r, J, scale, lb, ub, steps: int = 3):
+def _polish(problem: _Problem, p: np.ndarray, scale: np.ndarray, lb: np.ndarray,
+            ub: np.ndarray, steps: int = 3) -> np.ndarray:
     """Undamped Gauss–Newton steps at the minimum, taken while tiny (relative < 1e-6):
     there the cost no longer resolves the parameters (its change is below its rounding),
     but the linearised normal equations still do, so the estimate is the stationary point
-    itself and not wherever the cost test happened to stop."""
+    itself and not wherever the cost test happened to stop. The Jacobian is the one at
+    the minimum (over steps this small it does not change to the digits that matter), the
+    residuals are re-simulated after each step."""
+    r, J, _, _ = problem.evaluate(p, scale, True)
     for _ in range(steps):
         try:
             d_th, d_x = _solve(*J.normal(r), 0.0)
@@ -314,10 +328,10 @@ def _polish(problem: _Problem, p, r, J, scale, lb, ub, steps: int = 3):
         if not rel < 1e-6 or _fraction_to_boundary(p, dp, lb, ub) < 1.0:
             break
         p = p + dp
-        r, J, _, _ = problem.evaluate(p, scale, True)
+        r, _, _, _ = problem.evaluate(p, scale, False)
         if rel < 1e-13:
             break
-    return p, r, J
+    return p
 
 
 def _initial_state(grid: Grid) -> np.ndarray:
@@ -427,14 +441,18 @@ def estimate(segments: list[Segment], theta0: np.ndarray, *, window: float = 0.0
     scale = _scales(problem, p)
     iters = 0
     status = "iteration limit"
-    for _ in range(3):
+    for rnd in range(3):
         p, status, n = _levenberg_marquardt(problem, p, scale, lb, ub, max_iter=max_iter,
                                             deadline=deadline, progress=progress)
         iters += n
         new = _scales(problem, p)
         ratio = (new / scale) / np.exp(np.mean(np.log(new / scale)))
+        settled = bool(np.all(np.abs(np.log(ratio)) < np.log(1.5)))
+        if status == "converged" and (settled or rnd == 2):
+            p = _polish(problem, p, scale, lb, ub)
+            new = _scales(problem, p)
         scale = new
-        if status != "converged" or np.all(np.abs(np.log(ratio)) < np.log(1.5)):
+        if status != "converged" or settled:
             break
     r, J, shot, grid = problem.evaluate(p, scale, True)
     r_raw = r * scale
