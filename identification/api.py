@@ -42,9 +42,9 @@ from wheelchair_twin.identification.logs import Experiment, Segment, read_logs, 
 from wheelchair_twin.identification.model import percentage_fit, predict, shoot, step_length
 from wheelchair_twin.twin.errors import InputError
 
-METHODS = ("oe", "ls")
-#: Accepted for ``method``: the output-error estimator's former name.
-ALIASES = {"casadi": "oe"}
+METHODS = ("casadi", "ls")
+#: Accepted for ``method``: another name of the output-error estimator.
+ALIASES = {"oe": "casadi"}
 #: Fewest samples left for estimation after the hold-out split.
 MIN_FIT_SAMPLES = 20
 #: Longest sample interval inside a segment (s): the model is integrated over each one and
@@ -98,7 +98,7 @@ class IdentificationResult:
     Attributes:
         theta: (6,) θ1…θ6.
         ci95: (6, 2) 95 % confidence intervals (lower, upper).
-        method: ``"oe"`` (output error) or ``"ls"`` (least squares).
+        method: ``"casadi"`` (output error) or ``"ls"`` (least squares).
         fit_percent: ``{"u": …, "w": …}`` percentage fit on ``fit_on`` data.
         fit_on: ``"held-out"`` or ``"estimation"`` (when nothing was held out).
         n_samples: samples used for estimation.
@@ -327,7 +327,7 @@ def _check_result(res: IdentificationResult, est: output_error.OutputErrorResult
 
 
 def identify_segments(fit: list[Segment], held: list[Segment] | None = None, *,
-                      method: str = "oe", window: float = 0.0,
+                      method: str = "casadi", window: float = 0.0,
                       delay: float | None = 0.0, source: str = "<segments>",
                       max_seconds: float = MAX_SECONDS, progress: Progress | None = None,
                       checks: bool = True, substeps: int | None = None,
@@ -405,7 +405,7 @@ def identify_segments(fit: list[Segment], held: list[Segment] | None = None, *,
         segments=[_describe(s, False) for s in fit] + [_describe(s, True) for s in held],
         sigma=np.asarray(sigma, float), ls_theta=ls.theta, ls_ci95=ls.ci95, solver=solver,
         window=float(window), encoder_step=float(encoder_step), delay=float(d_used),
-        delay_source=("argument" if delay is not None else "estimated" if method == "oe"
+        delay_source=("argument" if delay is not None else "estimated" if method == "casadi"
                       else "0: least squares does not estimate it"), delay_ci95=d_ci,
         max_seconds=float(max_seconds), simulated=sims + sims_held)
     if checks:
@@ -414,7 +414,7 @@ def identify_segments(fit: list[Segment], held: list[Segment] | None = None, *,
     return res
 
 
-def identify(paths: Sequence[str | os.PathLike[str]], method: str = "oe", *,
+def identify(paths: Sequence[str | os.PathLike[str]], method: str = "casadi", *,
              holdout: float = 0.2, cmd_topic: str = "/cmd_vel", odom_topic: str = "/odom",
              gap_factor: float = 3.0, window: float | None = None,
              delay: float | str | None = "auto", time_source: str = "auto",
@@ -424,7 +424,8 @@ def identify(paths: Sequence[str | os.PathLike[str]], method: str = "oe", *,
 
     Args:
         paths: log files or rosbag2 folders.
-        method: ``"oe"`` (output error, default) or ``"ls"`` (least squares).
+        method: ``"casadi"`` (the output-error estimator, default; ``"oe"`` is another
+            name of it) or ``"ls"`` (least squares).
         holdout: fraction of each file's time span, at its end, kept for scoring.
         cmd_topic, odom_topic: bag topics of the commands and the odometry.
         gap_factor: a time step above this × the median step splits a segment.

@@ -39,7 +39,7 @@ conversions).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -84,7 +84,7 @@ def dynamics(x, u, theta):
     return ca.vertcat((t3 * w * w - t4 * v + u[0]) / t1, (-t5 * v * w - t6 * w + u[1]) / t2)
 
 
-@lru_cache(maxsize=None)
+@cache
 def rk4_step() -> ca.Function:
     """Φ: (x, u, θ, h) → (x⁺, q), one classical RK4 step of :func:`dynamics` and the
     quadrature q = h/6 (x₁ + 2x₂ + 2x₃ + x₄) of x over it (xᵢ the stage states)."""
@@ -105,7 +105,7 @@ def rk4_step() -> ca.Function:
                        ["x_next", "q"])
 
 
-@lru_cache(maxsize=None)
+@cache
 def rk4_jacobian(quad: bool) -> ca.Function:
     """(x, u, θ, h) → (x⁺, q, ∂y/∂(x, θ, h)), casadi's AD of :func:`rk4_step` (2 or 4 × 9),
     y = x⁺, or (x⁺, q) with ``quad``."""
@@ -123,7 +123,7 @@ def rk4_jacobian(quad: bool) -> ca.Function:
 SENS_COLS = {True: tuple(range(N_PARAMS)), False: (0, 1, 2, 3, 4, 5, *X0_COLS)}
 
 
-@lru_cache(maxsize=None)
+@cache
 def _chunk(derivs: bool, quad: bool, wrt_delay: bool) -> ca.Function:
     """``CHUNK`` RK4 steps, inlined (SX).
 
@@ -175,7 +175,7 @@ def _chunk(derivs: bool, quad: bool, wrt_delay: bool) -> ca.Function:
     return ca.Function(name, ins, [ca.densify(o) for o in outs])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _block(derivs: bool, quad: bool, wrt_delay: bool) -> ca.Function:
     """``BLOCK`` chunks accumulated (``mapaccum``) with θ broadcast: the inputs of
     :func:`_chunk`, the per-step and per-chunk ones side by side."""
@@ -293,7 +293,7 @@ class _Runner:
         return X, S, Q, SQ
 
 
-@lru_cache(maxsize=None)
+@cache
 def _runner(derivs: bool, quad: bool, wrt_delay: bool) -> _Runner:
     return _Runner(derivs, quad, wrt_delay)
 

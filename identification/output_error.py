@@ -59,6 +59,7 @@ from wheelchair_twin.identification.model import (
     shoot,
     step_length,
 )
+from wheelchair_twin.twin import interrupts
 
 #: Lower bound on θ1, θ2, θ4, θ6 (the physical bounds θ > 0).
 EPS = 1e-4
@@ -265,6 +266,7 @@ def _levenberg_marquardt(problem: _Problem, p: np.ndarray, scale: np.ndarray,
     status = "iteration limit"
     it = 0
     for it in range(1, max_iter + 1):
+        interrupts.raise_if_pending()  # a Ctrl-C that a library swallowed stops here
         if deadline is not None and time.monotonic() > deadline:
             status = "time limit"
             break

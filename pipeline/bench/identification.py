@@ -41,7 +41,7 @@ def run(seed: int = 0, samples: int = 3000) -> dict:
     seg, _ = simulated_log(THETA_125KG, duration=samples * 0.1, sigma=0.01, seed=seed)
     identify_segments([seg.slice(slice(0, 100))], checks=False)  # compile / load the kernel
     out: dict = {"identify_samples": len(seg)}
-    for key, method in (("identify", "oe"), ("identify_ls", "ls")):
+    for key, method in (("identify", "casadi"), ("identify_ls", "ls")):
         t0 = time.perf_counter()
         res = identify_segments([seg], method=method, delay=0.0)
         out[f"{key}_s"] = time.perf_counter() - t0

@@ -50,9 +50,9 @@ def register(subparsers) -> None:
         "the input delay and the fit on held-out data.")
     p.add_argument("logs", nargs="+", metavar="LOG", type=input_path("LOG", folders=True),
                    help="log files (.csv, .mcap, .db3, .bag) or rosbag2 folders")
-    p.add_argument("--method", choices=("oe", "ls", "casadi"), default="oe",
-                   help="output error (default; 'casadi' is its former name) or the "
-                   "least-squares baseline")
+    p.add_argument("--method", choices=("casadi", "ls", "oe"), default="casadi",
+                   help="casadi: the output-error estimator (default; 'oe' is another name "
+                   "of it); ls: the least-squares baseline")
     p.add_argument("--json", metavar="OUT", type=output_file("--json"),
                    help="write the result as JSON (- for stdout)")
     p.add_argument("--report", metavar="DIR", type=output_folder("--report"),

@@ -56,7 +56,7 @@ def test_simulated_log_is_what_it_claims(log125):
 
 
 def test_output_error_recovers_theta_and_ls_side_by_side(files):
-    oe = identify([files / "chair.csv"], "oe", holdout=0.0)
+    oe = identify([files / "chair.csv"], "casadi", holdout=0.0)
     ls = identify([files / "chair.csv"], "ls", holdout=0.0)
     print("\nθ true  ", np.round(TRUTH, 5))
     print("oe      ", np.round(oe.theta, 5), f"error {theta_error(oe.theta):.2e}")
@@ -83,13 +83,14 @@ def test_mcap_same_as_csv_and_cli_json(files, tmp_path, capsys):
     assert "θ2" in printed and "fit (held-out)" in printed
     data = json.loads(out.read_text())
     assert set(data) >= {"theta", "ci95", "method", "fit_percent"}
-    assert data["method"] == "oe" and len(data["theta"]) == 6 and data["ok"]
+    assert data["method"] == "casadi" and len(data["theta"]) == 6 and data["ok"]
     assert np.shape(data["ci95"]) == (6, 2) and set(data["fit_percent"]) == {"u", "w"}
     theta = np.array(data["theta"])
     assert_recovered(theta)
     assert data["fit_percent"]["u"] > 95 and data["fit_percent"]["w"] > 95
     assert data["n_samples"] == 2400 and data["n_holdout"] == 600
-    csv = identify([files / "chair.csv"], "casadi", holdout=0.2)  # the former name
+    csv = identify([files / "chair.csv"], "oe", holdout=0.2)  # the estimator's other name
+    assert csv.method == "casadi"
     np.testing.assert_allclose(csv.theta, theta, rtol=1e-9)
     report = tmp_path / "report"
     assert {p.name for p in report.iterdir()} == {"fit.png", "residuals.png",

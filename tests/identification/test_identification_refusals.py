@@ -162,7 +162,7 @@ def test_values_around_1e300_are_bad_input_for_ls_too(capsys, tmp_path):
     u = seg.u.copy()
     u[17] = 1e300
     path = _csv(tmp_path / "huge.csv", seg.t, seg.u_ref, seg.w_ref, u, seg.w)
-    for method in ("ls", "oe"):
+    for method in ("ls", "casadi", "oe"):
         rc = main(["identify", str(path), "--method", method])
         err = capsys.readouterr().err
         assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err
