@@ -387,7 +387,7 @@ def identify_segments(fit: list[Segment], held: list[Segment] | None = None, *,
         theta, ci, sigma = est.theta, est.ci95, est.sigma
         d_used, d_ci = est.delay, est.delay_ci95
         solver = {"status": est.status, "iterations": est.iterations,
-                  "rk4_step_s": est.step, "dof": est.dof}
+                  "rk4_step_s": est.step, "dof": est.dof, "simulations": est.simulations}
         sims = simulate_segments(theta, fit, False, window, d_used, est.step, encoder_step)
     if progress:
         progress("scoring", {})

@@ -298,6 +298,15 @@ def _runner(derivs: bool, quad: bool, wrt_delay: bool) -> _Runner:
     return _Runner(derivs, quad, wrt_delay)
 
 
+def build() -> None:
+    """Build every casadi Function of the simulation now (each is built once per process,
+    on first use otherwise; a few tens of ms in all)."""
+    for derivs in (False, True):
+        for quad in (False, True):
+            for wrt_delay in ((False, True) if derivs else (False,)):
+                _runner(derivs, quad, wrt_delay)
+
+
 @dataclass
 class Shot:
     """A simulation over a grid: node states, interval quadratures, sensitivities."""
@@ -319,7 +328,7 @@ def shoot(theta: np.ndarray, grid: Grid, x0: np.ndarray, *, derivs: bool = False
     x0 = np.reshape(np.asarray(x0, np.float64), (-1, 2))
     lay = _layout(grid, h)
     quad = grid.window > 0.0
-    X, S, Q, SQ = _runner(derivs, quad, wrt_delay).run(lay, th, x0)
+    X, S, Q, SQ = _runner(derivs, quad, wrt_delay and derivs).run(lay, th, x0)
     N, M = grid.n_nodes, grid.n_intervals
     Xn = np.zeros((N, 2))
     Xn[lay.first_node] = x0[lay.seg_with_steps]

@@ -88,6 +88,8 @@ class OutputErrorResult:
 
     ``cov`` is 7×7 over (θ1…θ6, d); the d row and column are zero when d was given.
     ``status``: ``"converged"``, ``"iteration limit"`` or ``"time limit"``.
+    ``simulations``: how many simulations of the grid the solve ran, residuals only and
+    with the sensitivities.
     """
 
     theta: np.ndarray
@@ -105,6 +107,7 @@ class OutputErrorResult:
     grid: Grid
     shot: Shot
     degenerate: list[str] = field(default_factory=list)
+    simulations: dict[str, int] = field(default_factory=dict)
 
     @property
     def converged(self) -> bool:
@@ -132,6 +135,8 @@ class _Problem:
         self.nd = 1 if estimate_delay else 0
         self.delay = delay
         self._last: tuple | None = None
+        #: simulations run: residuals only, and with the sensitivities (the costly kind)
+        self.simulations = {"residuals": 0, "jacobians": 0}
 
     @property
     def n_params(self) -> int:
@@ -162,6 +167,7 @@ class _Problem:
             grid = self.grid_for(d)
             shot = shoot(th, grid, x0, derivs=derivs, h=step_length(th, self.h_max),
                          wrt_delay=self.est)
+            self.simulations["jacobians" if derivs else "residuals"] += 1
             Jy = predict_jacobian(grid, shot) if derivs else None
             last = self._last = (key, grid.Y - predict(grid, shot), Jy, shot, grid)
         _, e, Jy, shot, grid = last
@@ -477,4 +483,4 @@ def estimate(segments: list[Segment], theta0: np.ndarray, *, window: float = 0.0
         delay_ci95=(d - half[6], d + half[6]) if estimate_delay else None,
         x0=[x.copy() for x in x0], sigma=sigma, n_samples=grid.n_meas, dof=dof,
         step=step_length(th, h_max), status=status, iterations=iters, grid=grid, shot=shot,
-        degenerate=degenerate)
+        degenerate=degenerate, simulations=dict(problem.simulations))

@@ -62,6 +62,9 @@ def test_output_error_recovers_theta_and_ls_side_by_side(files):
     print("oe      ", np.round(oe.theta, 5), f"error {theta_error(oe.theta):.2e}")
     print("ls      ", np.round(ls.theta, 5), f"error {theta_error(ls.theta):.2e}")
     assert oe.solver["status"] == "converged" and oe.ok, oe.problems
+    # a sensitivity simulation per accepted step, the start's and the final curvature's:
+    # none is repeated (the polish reuses the minimum's, a new noise scale rescales)
+    assert oe.solver["simulations"]["jacobians"] <= oe.solver["iterations"] + 2
     # the log records no delay: estimated, and it is the simulator's 0
     assert oe.delay_source == "estimated" and abs(oe.delay) < 0.002
     assert_recovered(oe.theta)
