@@ -1,7 +1,7 @@
 """The θ model over the shooting grid in casadi: RK4 simulation and its exact Jacobians.
 
-Velocity dynamics (paper §II-E 1, eq. of the dynamic model; DESIGN.md "Model"; De La Cruz &
-Carelli 2008, Martins et al. 2008):
+Velocity dynamics (paper §II-E 1, the dynamic model's velocity rows; DESIGN.md "Model"; De
+La Cruz & Carelli 2008, Martins et al. 2008):
 
     u̇ = (θ3 ω² − θ4 u + u_ref) / θ1,     ω̇ = (−θ5 u ω − θ6 ω + ω_ref) / θ2
 
@@ -24,13 +24,16 @@ the state handed on, which is how one call simulates every segment of a grid.
 
 The Jacobian (``derivs``) is the forward-mode sensitivity S = ∂x/∂p, p = (θ1…θ6, d, u₀,
 ω₀), carried through the same steps: per step S⁺ = Φ_x S + Φ_θ E_θ + Φ_h ∂h/∂d e_d, with
-Φ_x, Φ_θ, Φ_h casadi's algorithmic derivatives (``jacobian``) of the SX step — the chain
-rule that ``Function.forward`` applies to a mapaccum, with the seeds (θ: identity; d: the
-steps' ∂h/∂d; x₀: identity at the segment's start) built into the step so that no zero
-seed is propagated. The delay moves the switch nodes: an interval that ends at a switch
-node grows by δ when d grows by δ, the next one shrinks (``Grid.dtau_dd``), i.e. each of
-its n steps by δ/n; so S is the exact derivative of the simulated RK4 map, ∂ŷ/∂d
-included, to rounding. The quadratures carry theirs alike (Q = ∂q/∂p).
+Φ_x, Φ_θ, Φ_h casadi's algorithmic derivatives (``jacobian``, one reverse sweep per state)
+of the SX step. This is the chain rule that ``Function.forward`` applies to a mapaccum, with
+the seeds (θ: identity; d: the steps' ∂h/∂d; x₀: identity at the segment's start) built
+into the step so that no zero seed is propagated — ``forward(9)`` of a 30 000-step
+mapaccum took 0.6 s to build and 0.45 s to evaluate, this 30 ms. The delay moves the
+switch nodes: an interval that ends at a switch node grows by δ when d grows by δ, the next
+one shrinks (``Grid.dtau_dd``), i.e. each of its n steps by δ/n; so S is the exact
+derivative of the simulated RK4 map, ∂ŷ/∂d included, to rounding. The quadratures carry
+theirs alike (Q = ∂q/∂p). The delay's column is left out (``wrt_delay=False``, a tenth of
+the work) when d is given.
 
 Evaluation goes through casadi's ``FunctionBuffer`` straight on numpy arrays (no
 conversions).

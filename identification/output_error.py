@@ -1,30 +1,47 @@
 """Output-error estimator: θ (and the input delay) by Gauss–Newton on the simulated log.
 
-Problem (issue 3 item 3b, issue 12 item 1). For the segments s with their command
-signals on the shooting grid (:mod:`identification.grid`: commands in continuous time,
-switching at their own stamps shifted by the delay d), the parameters are
+Problem (issue 3 item 3b, issue 12 item 1; the model of paper §II-E 1). For the segments s
+with their command signals on the shooting grid (:mod:`identification.grid`: commands in
+continuous time, switching at their own stamps shifted by the delay d), the parameters are
 p = (θ1…θ6, d, x_{1,0}, …, x_{S,0}) — the delay only when it is estimated, x_{s,0} the
 state at each segment's first node — and the estimate minimises
 
     ½ Σ_k Σ_c ( y_{k,c} − ŷ_{k,c}(p) )² / w_c²
     s.t. θ1, θ2, θ4, θ6 ≥ ε > 0,   d_min ≤ d ≤ d_max,
 
-where ŷ is the model simulated over the grid (RK4, :func:`identification.model.shoot`),
-measured at the node (or as the mean over the encoder window) and w_c a per-channel
-noise scale (u, ω). The θ model is contractive for θ > 0 (both velocity modes decay), so
-the simulation from the segment's initial state is well conditioned over any length and
-a single-shooting Gauss–Newton converges from the least-squares start; its Jacobian is
-the exact forward sensitivity of the RK4 simulation, including ∂ŷ/∂d (the switch nodes
-move with d). Steps are Levenberg–Marquardt (Marquardt scaling, Nielsen's damping
-update) on the normal equations, kept inside the bounds by a fraction-to-the-boundary
-rule; when d moves, the grid is rebuilt for the new switch times before the step is
-judged. Stop: the relative change of every parameter below ``REL_STEP`` or of the cost
-below ``REL_GAIN`` (*converged*), or the iteration limit, the time limit (*not
-converged*).
+where ŷ is the model simulated over the grid by casadi (RK4,
+:func:`identification.model.shoot`), measured at the node (or as the mean over the encoder
+window) and w_c a per-channel noise scale (u, ω). The θ model is contractive for θ > 0
+(both velocity modes decay), so the simulation from the segment's initial state is well
+conditioned over any length and a single-shooting Gauss–Newton converges from the
+least-squares start; its Jacobian is casadi's exact forward sensitivity of the RK4
+simulation, including ∂ŷ/∂d (the switch nodes move with d). Steps are Levenberg–Marquardt
+(Marquardt scaling, Nielsen's damping update) on the normal equations, kept inside the
+bounds by a fraction-to-the-boundary rule; when d moves, the grid is rebuilt for the new
+switch times before the step is judged. Stop: the relative change of every parameter below
+``REL_STEP`` or of the cost below ``REL_GAIN`` (*converged*), or the iteration limit, the
+time limit (*not converged*); a signal noted by :mod:`twin.interrupts` stops it at the next
+iteration.
 
 The noise scales start from the residuals of the starting point and are re-estimated
 from the converged residuals; when they moved by more than a factor 1.5 the problem is
-solved again from there.
+solved again from there. The last simulation is kept, so a new scale or the residuals after
+a Jacobian cost nothing: a solve runs one sensitivity simulation per accepted step, plus
+the start's and the final curvature's (``OutputErrorResult.simulations``).
+
+Why this loop and not casadi's ``nlpsol``: the same problem (the bench's 3000-sample log, d
+known, the weights of the least-squares start; :func:`pipeline.bench.identification.
+solver_comparison`, one core of the shared development machine, 2026-12-15) solved with
+the Gauss–Newton Hessian JᵀJ and the gradient Jᵀr from the same casadi sensitivity
+Functions: this loop 5 iterations, 6 sensitivity and 5 residual simulations, 0.27–0.44 s;
+IPOPT 11 iterations, 24 sensitivity simulations (its gradient and Hessian callbacks each
+simulate) and 24 residual ones, 1.0–1.2 s; ``sqpmethod`` (qrqp) 7 iterations, 15 and 10,
+0.68–0.70 s, ending in ``Search_Direction_Becomes_Too_Small``; IPOPT with casadi's own AD
+of the simulation graph 3.0–3.1 s — all at the same θ (error 7.09e-4). Besides being the
+fastest, the loop rebuilds the grid when d moves a switch node past a measurement, which a
+fixed NLP cannot express. casadi remains the engine: the model, the simulation and every
+derivative are its Functions and its algorithmic differentiation; the loop only solves the
+small normal equations (θ, d and two states a segment, by a Schur complement).
 
 Intervals from the curvature (Gauss–Newton, e.g. Ljung 1999 §9.3): with J the Jacobian of
 the weighted predictions the covariance of p is the sandwich
@@ -113,7 +130,7 @@ class OutputErrorResult:
     def converged(self) -> bool:
         return self.status == "converged"
 
-    # names kept from the IPOPT estimator
+    # the name the results have always had
     @property
     def solver_status(self) -> str:
         return self.status

@@ -107,7 +107,7 @@ def test_one_recording_in_every_container_gives_the_same_theta(tmp_path):
     }
     paths["single .mcap file"] = sorted((tmp_path / "mcap").glob("*.mcap"))[0]
     paths["single .db3 file"] = sorted((tmp_path / "sqlite3").glob("*.db3"))[0]
-    identify([paths["single .mcap file"]])  # the kernel compiled or loaded
+    identify([paths["single .mcap file"]])  # the casadi Functions built
     first = None
     print("\n| container | read s | identify s (reading included) | θ1 | θ2 | θ3 | θ4 | θ5 | "
           "θ6 | delay ms |\n|---|---|---|---|---|---|---|---|---|---|")
