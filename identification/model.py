@@ -214,6 +214,8 @@ def _layout(grid: Grid, h: float) -> _Layout:
     cache = grid.__dict__.setdefault("_layouts", {})
     if h in cache:
         return cache[h]
+    if len(cache) >= 4:  # h follows θ when the angular mode is fast: keep the latest few
+        cache.pop(next(iter(cache)))
     n = steps_per_interval(grid.tau, h)
     per_seg_nodes = np.diff(grid.node_seg)
     n_int = np.maximum(per_seg_nodes - 1, 0)
@@ -280,10 +282,13 @@ class _Runner:
             c, f = k * chunks, (k + 1) * chunks
             ins = [x_in] + ([S_in] if derivs else []) + [th] + [a[s:e] for a in per_step] \
                 + [lay.z[c:f], X0[c:f]]
-            for i, a in enumerate(ins):
-                fb.set_arg(i, memoryview(np.ascontiguousarray(a).reshape(-1)))
-            for i, a in enumerate(outs):
-                fb.set_res(i, memoryview(a[s:e].reshape(-1)))
+            # the buffer keeps raw pointers: hold the (contiguous) arrays until the call
+            flat = [np.ascontiguousarray(a).reshape(-1) for a in ins]
+            views = [a[s:e].reshape(-1) for a in outs]  # row blocks: views, written in place
+            for i, a in enumerate(flat):
+                fb.set_arg(i, memoryview(a))
+            for i, a in enumerate(views):
+                fb.set_res(i, memoryview(a))
             call()
             if fb.ret() != 0:
                 raise RuntimeError(f"casadi could not evaluate {self.f.name()}")

@@ -229,6 +229,43 @@ def test_ctrl_c_inside_the_solver_exits_130_and_writes_nothing(capsys, tmp_path,
     assert not out.exists() and not (tmp_path / "rep").exists()
 
 
+CASADI_SIGINT = """
+import os, signal, sys, threading, time
+import numpy as np
+from wheelchair_twin.twin import interrupts
+from wheelchair_twin.identification.grid import build_grid
+from wheelchair_twin.identification.model import shoot
+from wheelchair_twin.identification.simulate import simulated_log
+from wheelchair_twin.twin.dynamics import THETA_125KG
+interrupts.install()
+seg, _ = simulated_log(THETA_125KG, duration=1500.0, seed=0)
+grid = build_grid([seg], 0.0, 0.0)
+t0 = time.monotonic()
+shoot(THETA_125KG, grid, np.zeros((1, 2)), derivs=True)
+whole = time.monotonic() - t0
+threading.Timer(whole / 3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+t0 = time.monotonic()
+try:
+    shoot(THETA_125KG, grid, np.zeros((1, 2)), derivs=True)
+    print("finished", whole)
+except BaseException as exc:
+    print(type(exc).__name__, interrupts.pending(), (time.monotonic() - t0) / whole)
+"""
+
+
+def test_ctrl_c_inside_a_casadi_simulation_is_our_interrupt():
+    """A SIGINT while casadi evaluates the simulation (150 000 RK4 steps with their
+    sensitivities) stops it within a block, as twin.interrupts' exception — not an error of
+    casadi's, not after the simulation."""
+    done = subprocess.run([sys.executable, "-c", CASADI_SIGINT], capture_output=True,
+                          text=True, timeout=300,
+                          env=dict(os.environ, MUJOCO_GL="egl"))
+    assert done.returncode == 0, done.stderr[-2000:]
+    name, signum, fraction = done.stdout.split()
+    assert name == "Interrupted" and int(signum) == signal.SIGINT
+    assert float(fraction) < 0.8, fraction
+
+
 def test_ctrl_c_in_a_child_process_exits_130(tmp_path):
     """The same from outside: SIGINT sent to a ``wheelchair-twin identify`` process in
     the middle of its run (eight 300 s logs: reading, least squares, the fit)."""
