@@ -1,30 +1,47 @@
 """Output-error estimator: θ (and the input delay) by Gauss–Newton on the simulated log.
 
-Problem (issue 3 item 3b, issue 12 item 1). For the segments s with their command
-signals on the shooting grid (:mod:`identification.grid`: commands in continuous time,
-switching at their own stamps shifted by the delay d), the parameters are
+Problem (issue 3 item 3b, issue 12 item 1; the model of paper §II-E 1). For the segments s
+with their command signals on the shooting grid (:mod:`identification.grid`: commands in
+continuous time, switching at their own stamps shifted by the delay d), the parameters are
 p = (θ1…θ6, d, x_{1,0}, …, x_{S,0}) — the delay only when it is estimated, x_{s,0} the
 state at each segment's first node — and the estimate minimises
 
     ½ Σ_k Σ_c ( y_{k,c} − ŷ_{k,c}(p) )² / w_c²
     s.t. θ1, θ2, θ4, θ6 ≥ ε > 0,   d_min ≤ d ≤ d_max,
 
-where ŷ is the model simulated over the grid (RK4, :func:`identification.model.shoot`),
-measured at the node (or as the mean over the encoder window) and w_c a per-channel
-noise scale (u, ω). The θ model is contractive for θ > 0 (both velocity modes decay), so
-the simulation from the segment's initial state is well conditioned over any length and
-a single-shooting Gauss–Newton converges from the least-squares start; its Jacobian is
-the exact forward sensitivity of the RK4 simulation, including ∂ŷ/∂d (the switch nodes
-move with d). Steps are Levenberg–Marquardt (Marquardt scaling, Nielsen's damping
-update) on the normal equations, kept inside the bounds by a fraction-to-the-boundary
-rule; when d moves, the grid is rebuilt for the new switch times before the step is
-judged. Stop: the relative change of every parameter below ``REL_STEP`` or of the cost
-below ``REL_GAIN`` (*converged*), or the iteration limit, the time limit (*not
-converged*).
+where ŷ is the model simulated over the grid by casadi (RK4,
+:func:`identification.model.shoot`), measured at the node (or as the mean over the encoder
+window) and w_c a per-channel noise scale (u, ω). The θ model is contractive for θ > 0
+(both velocity modes decay), so the simulation from the segment's initial state is well
+conditioned over any length and a single-shooting Gauss–Newton converges from the
+least-squares start; its Jacobian is casadi's exact forward sensitivity of the RK4
+simulation, including ∂ŷ/∂d (the switch nodes move with d). Steps are Levenberg–Marquardt
+(Marquardt scaling, Nielsen's damping update) on the normal equations, kept inside the
+bounds by a fraction-to-the-boundary rule; when d moves, the grid is rebuilt for the new
+switch times before the step is judged. Stop: the relative change of every parameter below
+``REL_STEP`` or of the cost below ``REL_GAIN`` (*converged*), or the iteration limit, the
+time limit (*not converged*); a signal noted by :mod:`twin.interrupts` stops it at the next
+iteration.
 
 The noise scales start from the residuals of the starting point and are re-estimated
 from the converged residuals; when they moved by more than a factor 1.5 the problem is
-solved again from there.
+solved again from there. The last simulation is kept, so a new scale or the residuals after
+a Jacobian cost nothing: a solve runs one sensitivity simulation per accepted step, plus
+the start's and the final curvature's (``OutputErrorResult.simulations``).
+
+Why this loop and not casadi's ``nlpsol``: the same problem (the bench's 3000-sample log, d
+known, the weights of the least-squares start; :func:`pipeline.bench.identification.
+solver_comparison`, one core of the shared development machine, 2026-12-15) solved with
+the Gauss–Newton Hessian JᵀJ and the gradient Jᵀr from the same casadi sensitivity
+Functions: this loop 5 iterations, 6 sensitivity and 5 residual simulations, 0.27–0.44 s;
+IPOPT 11 iterations, 24 sensitivity simulations (its gradient and Hessian callbacks each
+simulate) and 24 residual ones, 1.0–1.2 s; ``sqpmethod`` (qrqp) 7 iterations, 15 and 10,
+0.68–0.70 s, ending in ``Search_Direction_Becomes_Too_Small``; IPOPT with casadi's own AD
+of the simulation graph 3.0–3.1 s — all at the same θ (error 7.09e-4). Besides being the
+fastest, the loop rebuilds the grid when d moves a switch node past a measurement, which a
+fixed NLP cannot express. casadi remains the engine: the model, the simulation and every
+derivative are its Functions and its algorithmic differentiation; the loop only solves the
+small normal equations (θ, d and two states a segment, by a Schur complement).
 
 Intervals from the curvature (Gauss–Newton, e.g. Ljung 1999 §9.3): with J the Jacobian of
 the weighted predictions the covariance of p is the sandwich
@@ -59,6 +76,7 @@ from wheelchair_twin.identification.model import (
     shoot,
     step_length,
 )
+from wheelchair_twin.twin import interrupts
 
 #: Lower bound on θ1, θ2, θ4, θ6 (the physical bounds θ > 0).
 EPS = 1e-4
@@ -87,6 +105,8 @@ class OutputErrorResult:
 
     ``cov`` is 7×7 over (θ1…θ6, d); the d row and column are zero when d was given.
     ``status``: ``"converged"``, ``"iteration limit"`` or ``"time limit"``.
+    ``simulations``: how many simulations of the grid the solve ran, residuals only and
+    with the sensitivities.
     """
 
     theta: np.ndarray
@@ -104,12 +124,13 @@ class OutputErrorResult:
     grid: Grid
     shot: Shot
     degenerate: list[str] = field(default_factory=list)
+    simulations: dict[str, int] = field(default_factory=dict)
 
     @property
     def converged(self) -> bool:
         return self.status == "converged"
 
-    # names kept from the IPOPT estimator
+    # the name the results have always had
     @property
     def solver_status(self) -> str:
         return self.status
@@ -130,6 +151,9 @@ class _Problem:
         self.n_seg = self.grid.n_segments
         self.nd = 1 if estimate_delay else 0
         self.delay = delay
+        self._last: tuple | None = None
+        #: simulations run: residuals only, and with the sensitivities (the costly kind)
+        self.simulations = {"residuals": 0, "jacobians": 0}
 
     @property
     def n_params(self) -> int:
@@ -148,14 +172,26 @@ class _Problem:
         return self.grid
 
     def evaluate(self, p: np.ndarray, scale: np.ndarray, derivs: bool):
-        """(weighted residuals (K, 2), :class:`Jacobian` or None, shot, grid)."""
-        th, d, x0 = self.unpack(p)
-        grid = self.grid_for(d)
-        shot = shoot(th, grid, x0, derivs=derivs, h=step_length(th, self.h_max))
-        r = (grid.Y - predict(grid, shot)) / scale
+        """(weighted residuals (K, 2), :class:`Jacobian` or None, shot, grid).
+
+        The last simulation is kept: the same p again (the residuals after the Jacobian,
+        another noise scale) simulates nothing.
+        """
+        key = p.tobytes()
+        last = self._last
+        if last is None or last[0] != key or (derivs and last[2] is None):
+            th, d, x0 = self.unpack(p)
+            grid = self.grid_for(d)
+            shot = shoot(th, grid, x0, derivs=derivs, h=step_length(th, self.h_max),
+                         wrt_delay=self.est)
+            self.simulations["jacobians" if derivs else "residuals"] += 1
+            Jy = predict_jacobian(grid, shot) if derivs else None
+            last = self._last = (key, grid.Y - predict(grid, shot), Jy, shot, grid)
+        _, e, Jy, shot, grid = last
+        r = e / scale
         if not derivs:
             return r, None, shot, grid
-        Jy = predict_jacobian(grid, shot) / scale[None, :, None]  # (K, 2, 9)
+        Jy = Jy / scale[None, :, None]  # (K, 2, 9)
         cols = list(range(6)) + ([D_COL] if self.est else [])
         seg = np.repeat(np.arange(grid.n_segments), np.diff(grid.meas_seg))
         return r, Jacobian(-Jy[:, :, cols], -Jy[:, :, 7:9], seg, grid.n_segments), shot, grid
@@ -253,6 +289,7 @@ def _levenberg_marquardt(problem: _Problem, p: np.ndarray, scale: np.ndarray,
     status = "iteration limit"
     it = 0
     for it in range(1, max_iter + 1):
+        interrupts.raise_if_pending()  # a Ctrl-C that a library swallowed stops here
         if deadline is not None and time.monotonic() > deadline:
             status = "time limit"
             break
@@ -294,16 +331,18 @@ def _levenberg_marquardt(problem: _Problem, p: np.ndarray, scale: np.ndarray,
         if float(np.max(rel)) < REL_STEP or gain < REL_GAIN:
             status = "converged"
             break
-    if status == "converged":
-        p, r, J = _polish(problem, p, r, J, scale, lb, ub)
     return p, status, it
 
 
-def _polish(problem: _Problem, p, r, J, scale, lb, ub, steps: int = 3):
+def _polish(problem: _Problem, p: np.ndarray, scale: np.ndarray, lb: np.ndarray,
+            ub: np.ndarray, steps: int = 3) -> np.ndarray:
     """Undamped Gauss–Newton steps at the minimum, taken while tiny (relative < 1e-6):
     there the cost no longer resolves the parameters (its change is below its rounding),
     but the linearised normal equations still do, so the estimate is the stationary point
-    itself and not wherever the cost test happened to stop."""
+    itself and not wherever the cost test happened to stop. The Jacobian is the one at
+    the minimum (over steps this small it does not change to the digits that matter), the
+    residuals are re-simulated after each step."""
+    r, J, _, _ = problem.evaluate(p, scale, True)
     for _ in range(steps):
         try:
             d_th, d_x = _solve(*J.normal(r), 0.0)
@@ -314,10 +353,10 @@ def _polish(problem: _Problem, p, r, J, scale, lb, ub, steps: int = 3):
         if not rel < 1e-6 or _fraction_to_boundary(p, dp, lb, ub) < 1.0:
             break
         p = p + dp
-        r, J, _, _ = problem.evaluate(p, scale, True)
+        r, _, _, _ = problem.evaluate(p, scale, False)
         if rel < 1e-13:
             break
-    return p, r, J
+    return p
 
 
 def _initial_state(grid: Grid) -> np.ndarray:
@@ -427,14 +466,18 @@ def estimate(segments: list[Segment], theta0: np.ndarray, *, window: float = 0.0
     scale = _scales(problem, p)
     iters = 0
     status = "iteration limit"
-    for _ in range(3):
+    for rnd in range(3):
         p, status, n = _levenberg_marquardt(problem, p, scale, lb, ub, max_iter=max_iter,
                                             deadline=deadline, progress=progress)
         iters += n
         new = _scales(problem, p)
         ratio = (new / scale) / np.exp(np.mean(np.log(new / scale)))
+        settled = bool(np.all(np.abs(np.log(ratio)) < np.log(1.5)))
+        if status == "converged" and (settled or rnd == 2):
+            p = _polish(problem, p, scale, lb, ub)
+            new = _scales(problem, p)
         scale = new
-        if status != "converged" or np.all(np.abs(np.log(ratio)) < np.log(1.5)):
+        if status != "converged" or settled:
             break
     r, J, shot, grid = problem.evaluate(p, scale, True)
     r_raw = r * scale
@@ -457,4 +500,4 @@ def estimate(segments: list[Segment], theta0: np.ndarray, *, window: float = 0.0
         delay_ci95=(d - half[6], d + half[6]) if estimate_delay else None,
         x0=[x.copy() for x in x0], sigma=sigma, n_samples=grid.n_meas, dof=dof,
         step=step_length(th, h_max), status=status, iterations=iters, grid=grid, shot=shot,
-        degenerate=degenerate)
+        degenerate=degenerate, simulations=dict(problem.simulations))
