@@ -29,10 +29,10 @@ LAYERS = [
     ["pipeline.perception"],
     ["pipeline.slam", "pipeline.planning", "pipeline.control"],
     ["pipeline.evaluation.metrics", "pipeline.evaluation.comfort",
-     "pipeline.evaluation.consistency"],
-    ["pipeline.loop"],
+     "pipeline.evaluation.consistency", "pipeline.beliefs"],
+    ["pipeline.loop", "pipeline.policy"],
     ["pipeline.warmup", "pipeline.evaluation"],
-    ["pipeline.sweeps", "pipeline.view"],
+    ["pipeline.sweeps", "pipeline.view", "pipeline.gym_env"],
     ["pipeline.bench"],
     ["pipeline.cli"],
 ]

@@ -110,6 +110,7 @@ def _run(argv: Sequence[str] | None) -> int:
         except SystemExit as exc:  # --help, --version
             return int(exc.code or 0)
         set_quiet(getattr(args, "quiet", False))
+        args.argv = list(sys.argv[1:] if argv is None else argv)  # e.g. for a log's metadata
         check_one_stdout(args)
         with staged(commit=False) as stage:  # every output of the command, or none
             code = int(args.func(args) or 0)

@@ -5,8 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shlex
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from datetime import UTC, datetime
 
 from wheelchair_twin.pipeline.cli.options import (
     console,
@@ -17,7 +20,38 @@ from wheelchair_twin.pipeline.cli.options import (
 )
 from wheelchair_twin.pipeline.cli.scenario_args import load_scenario
 from wheelchair_twin.twin.errors import InputError
-from wheelchair_twin.twin.schema import OCCUPANT_MASS, SEED
+from wheelchair_twin.twin.schema import OCCUPANT_MASS, SEED, Number
+
+#: ``--start-time``: the bag's t = 0, s since the Unix epoch (up to 2100-01-01)
+START_TIME = Number(lo=0.0, hi=4_102_444_800.0, unit="s", doc="start of the bag's stamps")
+#: options that set up the paper's pipeline, meaningless with ``--policy``
+PIPELINE_OPTIONS = (("gains", "--gains"), ("gain_set", "--gain-set"),
+                    ("localization", "--localization"), ("no_adapt", "--no-adapt"),
+                    ("meshcat", "--meshcat"), ("record", "--record"))
+
+
+def start_time(text: str) -> float:
+    """``--start-time``: seconds since the Unix epoch, or an ISO 8601 date and time
+    (``2026-03-01T09:30:00Z``; without a zone it is UTC)."""
+    try:
+        value = float(text)
+    except ValueError:
+        try:
+            when = datetime.fromisoformat(text.strip().replace("Z", "+00:00"))
+        except ValueError:
+            raise InputError("<argument>", "--start-time", "must be seconds since the "
+                             "Unix epoch or an ISO 8601 time such as 2026-03-01T09:30:00Z, "
+                             f"got {text!r}") from None
+        if when.tzinfo is None:
+            when = when.replace(tzinfo=UTC)
+        value = when.timestamp()
+    if not START_TIME.ok(value):
+        raise InputError("<argument>", "--start-time", f"must be {START_TIME.allowed()} "
+                         f"(1970 to 2100), got {text!r}")
+    return value
+
+
+start_time.__name__ = "time"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -42,9 +76,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--gains", metavar="GAINS.toml", type=input_path("--gains"),
                    help="controller gains file")
     p.add_argument("--gain-set", help="which [gains.NAME] of the file (default: the first)")
-    p.add_argument("--localization", choices=("slam", "odometry"), default="slam",
+    p.add_argument("--localization", choices=("slam", "odometry"),
                    help="pose source: the paper's SLAM (default) or encoder odometry")
     p.add_argument("--no-adapt", action="store_true", help="keep θ̂ fixed at θ̂0")
+    p.add_argument("--policy", metavar="MODULE:CLASS",
+                   help="drive with your own controller instead of the paper's pipeline: "
+                   "a class with reset(info) and act(observation) -> (u_ref, w_ref), "
+                   "importable or in a file (my_policy.py:MyPolicy); see README 'Python API'")
+    p.add_argument("--start-time", type=start_time, metavar="TIME",
+                   help="the MCAP log's t = 0: seconds since the Unix epoch or ISO 8601 "
+                   "(default 2026-01-01T00:00:00Z)")
     p.add_argument("--plot", metavar="RUN.png", type=output_file("--plot", (".png",)),
                    help="draw the run from above (- for PNG on stdout)")
     from wheelchair_twin.pipeline.cli.view import (
@@ -70,7 +111,7 @@ def build_config(args: argparse.Namespace):
         cfg = chosen.config
     else:
         cfg = LoopConfig()
-    cfg.localization = args.localization
+    cfg.localization = args.localization or "slam"
     if args.no_adapt:
         cfg.adapt = False
     return cfg
@@ -96,8 +137,11 @@ def summary(result) -> str:
         f" yaw accel {f(m.peak_yaw_accel_radps2, 'rad/s²')}",
         f"SLAM       error at the door {f(m.slam_error_at_door_m, 'm', '.3f')}, "
         f"{f(m.slam_heading_error_at_door_deg, '°', '.2f')}; mean NEES {f(m.nees_mean, '')}",
-        "θ̂          " + " ".join(f"{v:.4f}" for v in m.theta_hat),
+        "θ̂          " + (" ".join(f"{v:.4f}" for v in m.theta_hat) or "—"),
     ]
+    if result.pipeline is None and result.policy is not None:
+        pol = type(result.policy)
+        lines.insert(1, f"policy     {pol.__module__}:{pol.__qualname__}")
     return "\n".join(lines)
 
 
@@ -107,16 +151,25 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.gain_set is not None and args.gains is None:
         raise InputError("<argument>", "--gain-set", "needs --gains FILE")
+    policy = None
+    if args.policy is not None:
+        from wheelchair_twin.pipeline.policy import load_policy
+
+        for attr, flag in PIPELINE_OPTIONS:
+            if getattr(args, attr, None):
+                raise InputError("<argument>", flag, "sets up the paper's pipeline (or "
+                                 "draws its beliefs); not with --policy")
+        policy = load_policy(args.policy, "--policy")
     sc = load_scenario(args, preflight=True)
-    cfg = build_config(args)
+    cfg = build_config(args) if policy is None else None
     from wheelchair_twin.pipeline.cli.view import run_view
     from wheelchair_twin.pipeline.warmup import warm_up
 
     warm_up()  # says so when it compiles (the first run after an install)
     with run_view(args) as view:
         with _log(args) as log, Progress(f"run {sc.name}") as bar:
-            result = run_scenario(sc, seed=args.seed, config=cfg, log=log, progress=bar,
-                                  on_step=view.on_step)
+            result = run_scenario(sc, seed=args.seed, config=cfg, policy=policy, log=log,
+                                  progress=bar, on_step=view.on_step)
         view.finish()
         print(summary(result), file=console(args))
         if args.json:
@@ -138,8 +191,12 @@ def _log(args: argparse.Namespace) -> Iterator:
     if args.log is None:
         yield None
         return
-    from wheelchair_twin.twin.logs import TRUTH_COLUMNS, LogWriter
+    from wheelchair_twin.twin.logs import DEFAULT_START_TIME, TRUTH_COLUMNS, LogWriter
 
+    argv = getattr(args, "argv", None)
+    line = shlex.join(["wheelchair-twin", *(sys.argv[1:] if argv is None else argv)])
+    start = DEFAULT_START_TIME if args.start_time is None else args.start_time
     with written_path(args.log, ".csv") as path, \
-            LogWriter(path, extra_columns=TRUTH_COLUMNS) as log:
+            LogWriter(path, extra_columns=TRUTH_COLUMNS, start_time=start,
+                      metadata={"command_line": line}) as log:
         yield log

@@ -61,6 +61,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    metavar="K", help="use seeds K … K+runs−1 (default 0)")
     p.add_argument("--worst", type=number("--worst", WORST), default=5,
                    help="worst seeds listed per set (default 5)")
+    p.add_argument("--policy", metavar="MODULE:CLASS",
+                   help="validate your own controller (a class with reset(info) and "
+                   "act(observation)) on the file's scenarios and criteria, instead of its "
+                   "gain sets")
     p.set_defaults(func=cmd_validate)
 
 
@@ -197,8 +201,10 @@ def plot_report(rows: list[dict], verdicts: list, outdir: Path) -> list[Path]:
 
 
 def replay_command(scenario_file: str | Path, gains: str | Path, gain_set: str,
-                   localization: str) -> str:
+                   localization: str, policy: str | None = None) -> str:
     """The ``wheelchair-twin run`` command that replays a sweep run exactly."""
+    if policy is not None:
+        return shlex.join(["wheelchair-twin", "run", str(scenario_file), "--policy", policy])
     cmd = ["wheelchair-twin", "run", str(scenario_file), "--gains", str(gains),
            "--gain-set", gain_set]
     if localization != "slam":
@@ -237,7 +243,7 @@ def summary_text(gf, verdicts: list, res, runs: int, seed_offset: int) -> str:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from wheelchair_twin.pipeline.sweeps.gains import load_gains
+    from wheelchair_twin.pipeline.sweeps.gains import GainSet, load_gains
     from wheelchair_twin.pipeline.sweeps.replay import scenario_toml
     from wheelchair_twin.pipeline.sweeps.runner import make_tasks, run_sweep
     from wheelchair_twin.pipeline.sweeps.verdict import judge
@@ -246,6 +252,15 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from wheelchair_twin.twin.progress import Progress
 
     gf = load_gains(args.gains, "GAINS.toml")
+    if args.policy is not None:
+        import dataclasses
+
+        from wheelchair_twin.pipeline.loop import LoopConfig
+        from wheelchair_twin.pipeline.policy import absolute_spec, policy_class
+
+        spec = absolute_spec(args.policy)
+        policy_class(spec, "--policy")
+        gf = dataclasses.replace(gf, sets=[GainSet(args.policy, LoopConfig(), spec)])
     runs = gf.runs if args.runs is None else args.runs
     if args.seed_offset + runs - 1 > SEED.hi:
         raise InputError("<argument>", "--seed-offset", f"the seeds K … K+runs−1 must stay "
@@ -272,6 +287,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     verdicts = [judge(s.name, [r for r in res.rows if r["gain_set"] == s.name], gf.criteria,
                       worst=args.worst) for s in gf.sets]
     loc = {s.name: s.config.localization for s in gf.sets}
+    pol = {s.name: s.policy for s in gf.sets}
     report = Path(args.report) if args.report else None
     for v in verdicts:
         for w in v.worst:
@@ -280,7 +296,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
                 atomic_write_text(f, scenario_toml(gf.scenarios.scenario(w["seed"])),
                                   field="--report")
                 w["scenario_file"] = str(f)
-                w["replay"] = replay_command(f, gf.path, v.gain_set, loc[v.gain_set])
+                w["replay"] = replay_command(f, gf.path, v.gain_set, loc[v.gain_set],
+                                             pol[v.gain_set])
             else:
                 w["replay"] = None
     text = summary_text(gf, verdicts, res, runs, args.seed_offset)

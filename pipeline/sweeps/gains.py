@@ -23,6 +23,10 @@ a_max = 1.0
 j_max = 2.0
 localization = "slam"    # pose source of the loop: "slam" or "odometry" (quicker sweeps)
 
+# [gains.mine]           # a set may run your own controller instead (README "Python API"):
+# policy = "my_policy.py:MyPolicy"   # module:Class or file.py:Class (relative to this
+#                                    # file); such a set has no other key
+
 [scenarios]              # the randomized scenario distribution (sweeps); defaults shown
 # (a range is [low, high] drawn uniformly, or one number; ScenarioDistribution)
 door_width = [0.8, 1.1]
@@ -70,6 +74,7 @@ from wheelchair_twin.twin.schema import (
     OneOf,
     Span,
     Table,
+    Text,
     Vector,
 )
 
@@ -109,6 +114,9 @@ GAIN_SET = Table(fields={
                     doc="planned jerk limit (default 2.0)"),
     "localization": Choice(options=("slam", "odometry"), default="slam",
                            doc="pose source of the loop"),
+    "policy": Text(max_len=1000, doc="run this controller instead of the paper's pipeline: "
+                   "module:Class or file.py:Class (relative to this file's folder); the set "
+                   "has no other key then"),
 })
 #: the ``[scenarios]`` table (the defaults of :class:`ScenarioDistribution`)
 SCENARIOS = Table(default={}, fields={
@@ -157,10 +165,12 @@ CRITERIA_KEYS = set(CRITERIA.fields)
 
 @dataclass(frozen=True)
 class GainSet:
-    """One named gain set, ready to run: the loop config it makes."""
+    """One named gain set, ready to run: the loop config it makes, or the policy it runs
+    instead of the paper's pipeline (``module:Class``, a file path absolute)."""
 
     name: str
     config: LoopConfig
+    policy: str | None = None
 
 
 @dataclass(frozen=True)
@@ -213,6 +223,8 @@ def gain_set(src: Path, name: str, d: dict) -> GainSet:
     :data:`GAIN_SET`)."""
     w = f"gains.{name}"
     v = GAIN_SET.check(d, src, w)
+    if v["policy"] is not None:
+        return policy_set(src, name, d, v["policy"])
     g = Gains()
     if v["K1"] is not None:
         g.K1 = np.diag(v["K1"])
@@ -245,6 +257,24 @@ def gain_set(src: Path, name: str, d: dict) -> GainSet:
                          f"got {lim.v_slow:g}")
     cfg = LoopConfig(gains=g, limits=lim, adapt=v["adapt"], localization=v["localization"])
     return GainSet(name, cfg)
+
+
+def policy_set(src: Path, name: str, d: dict, spec: str) -> GainSet:
+    """The set of ``[gains.NAME]`` with ``policy = "module:Class"``: checked now (the class
+    loads and has reset() and act()), a file path made absolute."""
+    from wheelchair_twin.pipeline.policy import absolute_spec, policy_class
+
+    w = f"gains.{name}"
+    others = sorted(set(d) - {"policy"})
+    if others:
+        raise InputError(src, f"{w}.{others[0]}", "a set with a policy runs that controller, "
+                         "not the paper's pipeline: no gain keys beside policy")
+    module, sep, attr = spec.rpartition(":")
+    if sep and (module.endswith(".py") or "/" in module) and not Path(module).is_absolute():
+        spec = f"{Path(src).parent / module}:{attr}"
+    spec = absolute_spec(spec)
+    policy_class(spec, f"{w}.policy", str(src))
+    return GainSet(name, LoopConfig(), spec)
 
 
 def load_gains(path: str | Path, field: str = "") -> GainsFile:

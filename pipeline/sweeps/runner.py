@@ -61,6 +61,7 @@ class RunTask:
     distribution: ScenarioDistribution
     seed: int
     fault: str | None = None
+    policy: str | None = None  # "module:Class" run instead of the pipeline (picklable)
 
 
 @dataclass
@@ -87,7 +88,7 @@ def make_tasks(sets: Sequence[GainSet], distribution: ScenarioDistribution, runs
         for i in range(runs):
             seed = seed_offset + i
             tasks.append(RunTask(len(tasks), s.name, s.config, distribution, seed,
-                                 faults.get(seed)))
+                                 faults.get(seed), s.policy))
     return tasks
 
 
@@ -125,7 +126,12 @@ def run_one(task: RunTask) -> dict:
             raise RuntimeError(f"fault injected for seed {task.seed} (test hook)")
         if task.fault == "crash":
             os._exit(77)
-        result = run_scenario(sc, seed=task.seed, config=task.config)
+        if task.policy is not None:
+            from wheelchair_twin.pipeline.policy import load_policy
+
+            result = run_scenario(sc, seed=task.seed, policy=load_policy(task.policy))
+        else:
+            result = run_scenario(sc, seed=task.seed, config=task.config)
     except Exception as exc:  # noqa: BLE001 - every failure must become a row
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" (at {tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno})" if tb else ""

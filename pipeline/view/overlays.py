@@ -13,6 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wheelchair_twin.pipeline.beliefs import (  # the readers of the SLAM map and the plan
+    ELLIPSE_POINTS,
+    ellipses,
+    plan_arrays,
+    slam_raw,
+)
 from wheelchair_twin.pipeline.geometry import compose, points_to_parent
 
 with warnings.catch_warnings():  # meshcat imports zmq.eventloop.ioloop (deprecated)
@@ -90,49 +96,6 @@ def quat_matrix(pose7: np.ndarray) -> np.ndarray:
     return out
 
 
-_CIRCLE = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-_CIRCLE_IDX = np.stack((np.arange(24), np.roll(np.arange(24), -1)), axis=1).ravel()
-
-
-def ellipses(means: np.ndarray, covs: np.ndarray, k: float = 2.0) -> np.ndarray:
-    """k-σ ellipses of 2-D Gaussians as line segments, (m · 24 · 2, 2) points.
-
-    The unit circle mapped by the Cholesky factor of each covariance (any square root
-    of Σ draws the same ellipse), for all ellipses at once.
-    """
-    means = np.asarray(means, float).reshape(-1, 2)
-    covs = np.asarray(covs, float).reshape(-1, 2, 2)
-    if not len(means):
-        return np.zeros((0, 2))
-    a = np.maximum(covs[:, 0, 0], 1e-18)
-    l11 = np.sqrt(a)
-    l21 = 0.5 * (covs[:, 0, 1] + covs[:, 1, 0]) / l11
-    l22 = np.sqrt(np.maximum(covs[:, 1, 1] - l21 ** 2, 0.0))
-    c, s_ = np.cos(_CIRCLE)[None, :], np.sin(_CIRCLE)[None, :]
-    x = means[:, :1] + k * l11[:, None] * c
-    y = means[:, 1:] + k * (l21[:, None] * c + l22[:, None] * s_)
-    pts = np.stack((x, y), axis=-1)  # (m, 24, 2)
-    return pts[:, _CIRCLE_IDX].reshape(-1, 2)
-
-
-def _corner_covs(loc) -> list[np.ndarray]:
-    """2×2 covariances of the SLAM map's corners, where the localizer exposes them."""
-    return [np.asarray(c, float) for c in getattr(loc, "corner_covs", ())]
-
-
-def slam_raw(loc) -> dict:
-    """The SLAM map and pose as the localizer has them (global frame), copied cheaply."""
-    segs = getattr(loc, "segments", None)
-    segs = [np.asarray(g, float).reshape(-1, 2, 2) for g in segs] if segs is not None else []
-    return {
-        "segments": np.concatenate(segs) if segs else np.zeros((0, 2, 2)),
-        "corners": np.asarray(getattr(loc, "corners", np.zeros((0, 2))), float).reshape(-1, 2),
-        "corner_covs": _corner_covs(loc),
-        "door": np.asarray(loc.door, float), "door_cov": np.asarray(loc.door_cov, float),
-        "pose": np.asarray(loc.pose, float), "pose_cov": np.asarray(loc.pose_cov, float),
-    }
-
-
 def slam_world(raw: dict, frame: np.ndarray) -> dict:
     """The SLAM map in the world: walls, corners, door, 2-σ ellipses (segments), pose."""
     c, s = math.cos(frame[2]), math.sin(frame[2])
@@ -156,7 +119,7 @@ def slam_world(raw: dict, frame: np.ndarray) -> dict:
 
 
 SLAM_KEYS = ("walls", "corners", "door", "ellipses")
-_ELLIPSE_POINTS = _CIRCLE_IDX.size  # vertices of one drawn ellipse (24 segments)
+_ELLIPSE_POINTS = ELLIPSE_POINTS  # vertices of one drawn ellipse (24 segments)
 
 
 def slam_series(raws: list[dict | None], frame: np.ndarray) -> dict[str, tuple]:
@@ -217,18 +180,6 @@ def capture(twin, pipe, sample, scene, frame: np.ndarray | None) -> StepState:
         plan = pipe.path
     return StepState(sample.t, poses, poses[scene.chair_index], laser, segs, corners,
                      np.asarray(sample.axle[:2], float).copy(), est, slam, plan)
-
-
-def plan_arrays(plan, frame) -> tuple[np.ndarray, np.ndarray]:
-    """World nodes and sampled spline of a plan (empty arrays when there is none)."""
-    if plan is None or frame is None:
-        return np.zeros((0, 2)), np.zeros((0, 2))
-    nodes = points_to_parent(frame, plan.nodes) if len(plan.nodes) else np.zeros((0, 2))
-    spline = np.zeros((0, 2))
-    if plan.trajectory is not None:
-        sp = plan.trajectory.spline
-        spline = points_to_parent(frame, sp(np.linspace(0, sp.x[-1], 100)))
-    return nodes, spline
 
 
 def xyz(pts: np.ndarray, z: float) -> np.ndarray:
