@@ -62,10 +62,11 @@ class Episode:
         """What the policy is told at the start (no truth)."""
         return ScenarioInfo.of(self.scenario, self.twin.chair)
 
-    def reset(self, policy: Policy | None = None) -> Observation:
-        """The first observation; ``policy.reset(info)`` is called, the log started."""
+    def reset(self, policy: Policy | None = None, seed: int | None = None) -> Observation:
+        """The first observation; ``policy.reset(info)`` is called, the log started.
+        ``seed``: new noise streams (default: the twin's seed again)."""
         tw = self.twin
-        obs = tw.reset()
+        obs = tw.reset(seed)
         self.samples, self.snapshots, self.frame = [], [], None
         if policy is not None:
             policy.reset(self.info)
@@ -96,12 +97,7 @@ class Episode:
             self.frame = truth.axle.copy()
         snapshot = getattr(policy, "snapshot", None)
         snap = snapshot(obs.t) if snapshot is not None else None
-        phase = getattr(policy, "phase", "run")
-        pose, pose_cov, h_d, mode = (snap.pose, snap.pose_cov, snap.h_d, snap.mode) \
-            if snap is not None else (None, None, None, 0)
-        sample = Sample(truth.t, truth.axle, truth.h, truth.u, truth.w, truth.contacts,
-                        truth.clearance, phase, u_ref, w_ref, pose, pose_cov, h_d, mode,
-                        truth.person)
+        sample = self._sample(truth, u_ref, w_ref, getattr(policy, "phase", "run"), snap)
         self.samples.append(sample)
         self.snapshots.append(snap)
         if self.log is not None:
@@ -111,6 +107,18 @@ class Episode:
                            beliefs=beliefs() if mcap and beliefs is not None else None,
                            map_in_world=self.frame)
         return sample
+
+    @staticmethod
+    def _sample(truth, u_ref: float, w_ref: float, phase: str, snap) -> Sample:
+        pose, pose_cov, h_d, mode = (snap.pose, snap.pose_cov, snap.h_d, snap.mode) \
+            if snap is not None else (None, None, None, 0)
+        return Sample(truth.t, truth.axle, truth.h, truth.u, truth.w, truth.contacts,
+                      truth.clearance, phase, u_ref, w_ref, pose, pose_cov, h_d, mode,
+                      truth.person)
+
+    def probe(self) -> Sample:
+        """A sample of the truth now, not recorded (e.g. to end an episode on it)."""
+        return self._sample(self.twin.truth(), 0.0, 0.0, "probe", None)
 
     def step(self, u_ref: float, w_ref: float) -> Observation:
         """Hold the command for one control period; the next observation."""
