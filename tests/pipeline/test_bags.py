@@ -233,3 +233,46 @@ def test_map_doorway_and_plan_are_in_the_map_frame(bags):
     walls = msgs["/ground_truth/walls"][0][1].markers[0]
     assert walls.header.frame_id == "world" and len(walls.points) >= 8
     assert Counter(m.header.frame_id for _, m in msgs["/odom"]) == {"odom": 140}
+
+
+def test_the_foxglove_layout_names_what_the_bag_has(bags):
+    """models/foxglove/wheelchair-twin.json (shipped in the package): every topic of its
+    3D panel is in the bag, every plot path resolves on a decoded message, every frame it
+    mentions is in the TF tree."""
+    import json
+
+    from wheelchair_twin import models
+
+    layout = json.loads(models.path("foxglove", "wheelchair-twin.json").read_text())
+    types, msgs = _read(bags[0])
+    panels = layout["configById"]
+    three_d = panels["3D!wheelchair"]
+    assert set(three_d["topics"]) <= set(types)
+    tree = TfTree()
+    for topic, static in (("/tf_static", True), ("/tf", False)):
+        for _, msg in msgs[topic]:
+            tree.add(msg, static)
+    frames = set(tree.parents) | {p for ps in tree.parents.values() for p in ps}
+    named = {k.removeprefix("frame:") for k in three_d["transforms"]}
+    assert named <= frames and three_d["followTf"] in frames
+    plotted = [p["value"] for key, cfg in panels.items() if key.startswith("Plot!")
+               for p in cfg["paths"]]
+    assert len(plotted) == 6
+    for value in plotted:
+        topic = next(t for t in sorted(types, key=len, reverse=True)
+                     if value.startswith(t + "."))
+        obj = msgs[topic][-1][1]
+        for part in value[len(topic) + 1:].split("."):
+            obj = getattr(obj, part)
+        assert isinstance(obj, float), value
+    leaves = []
+
+    def walk(node):
+        if isinstance(node, str):
+            leaves.append(node)
+        else:
+            walk(node["first"])
+            walk(node["second"])
+
+    walk(layout["layout"])
+    assert sorted(leaves) == sorted(panels)
