@@ -85,20 +85,26 @@ class BeliefReader:
         self._plan_xy = np.zeros((0, 2))
         self._version = 0
 
-    def read(self, pipe) -> Beliefs | None:
-        """The beliefs now; None before the pipeline has its global frame."""
+    def read(self, pipe, full: bool = True) -> Beliefs | None:
+        """The beliefs now; None before the pipeline has its global frame. ``full=False``
+        reads the pose and the plan only (the map's fields are None)."""
         if not pipe.started:
             return None
-        raw = slam_raw(pipe.localizer)
-        covs = raw["corner_covs"]
-        corners = raw["corners"]
-        corner_ell = ellipses(corners, np.asarray(covs, float).reshape(-1, 2, 2)) \
-            if len(covs) == len(corners) and len(corners) else np.zeros((0, 2))
+        loc = pipe.localizer
         plan = pipe.path
         if plan is not self._plan:
             self._plan = plan
             self._version += 1
             self._plan_xy = plan_arrays(plan, _GLOBAL)[1]
+        if not full:
+            return Beliefs(pose=np.asarray(loc.pose, float).copy(),
+                           pose_cov=np.asarray(loc.pose_cov, float).copy(), walls=None,
+                           plan=self._plan_xy, plan_version=self._version)
+        raw = slam_raw(loc)
+        covs = raw["corner_covs"]
+        corners = raw["corners"]
+        corner_ell = ellipses(corners, np.asarray(covs, float).reshape(-1, 2, 2)) \
+            if len(covs) == len(corners) and len(corners) else np.zeros((0, 2))
         normal = getattr(pipe, "_door_normal", None)
         return Beliefs(
             pose=raw["pose"].copy(), pose_cov=raw["pose_cov"].copy(),

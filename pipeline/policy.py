@@ -135,8 +135,10 @@ class DoorCrossingPolicy:
     def snapshot(self, t: float) -> Snapshot:
         return self.pipeline.snapshot(t)
 
-    def beliefs(self) -> Beliefs | None:
-        return self._reader.read(self.pipeline)
+    def beliefs(self, full: bool = True) -> Beliefs | None:
+        """What the pipeline believes (None before its global frame exists); ``full``:
+        with the map (else the pose and the plan only)."""
+        return self._reader.read(self.pipeline, full)
 
 
 def load_policy(spec: str, option: str = "--policy", source: str = "<argument>") -> Policy:

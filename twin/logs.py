@@ -35,6 +35,7 @@ Humble type store, so that Foxglove, ``ros2 bag`` and ``rosbags`` open it withou
                                                                :data:`MAP_PERIOD` s)
     ``/doorway``            ``visualization_msgs/msg/MarkerArray``  frame ``map``: the doorway's
                                                                midpoint, 2-σ ellipse and normal
+                                                               (with ``/slam/map``)
     ``/plan``               ``nav_msgs/msg/Path``              frame ``map``: the planned path of
                                                                the control point h, whenever it
                                                                changes (empty: no plan)
@@ -244,7 +245,8 @@ class Beliefs:
 
     Attributes:
         pose: (x, y, ψ) of ``base_link`` in ``map``; pose_cov: its (3, 3) covariance.
-        walls: (m, 2, 2) wall segments (the secondary map).
+        walls: (m, 2, 2) wall segments (the secondary map); None: the map was not read
+            this period (:meth:`LogWriter.map_due`), and ``/slam/map``, ``/doorway`` wait.
         corners: (c, 2) corner positions; corner_ellipses: (2k, 2) end points of the line
             segments that draw their 2-σ ellipses.
         door: (2,) the doorway's midpoint (None: no doorway); door_ellipse: (2k, 2) its
@@ -255,7 +257,7 @@ class Beliefs:
 
     pose: np.ndarray
     pose_cov: np.ndarray
-    walls: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 2)))
+    walls: np.ndarray | None = field(default_factory=lambda: np.zeros((0, 2, 2)))
     corners: np.ndarray = field(default_factory=_none2)
     corner_ellipses: np.ndarray = field(default_factory=_none2)
     door: np.ndarray | None = None
@@ -322,12 +324,14 @@ def twist_covariance(enc: Encoders, rig: Rig | None) -> tuple[float, float]:
     return rq**2 / (12 * enc.window**2), rq**2 / (3 * rig.track**2 * enc.window**2)
 
 
+_COV6 = np.array([0, 1, 5, 6, 7, 11, 30, 31, 35])  # (x, y, yaw) rows and columns of 6×6
+
+
 def _cov6(P3: np.ndarray) -> np.ndarray:
     """A (x, y, ψ) covariance as ROS's row-major 6×6 (x, y, z, roll, pitch, yaw)."""
-    out = np.zeros((6, 6))
-    idx = np.array([0, 1, 5])
-    out[np.ix_(idx, idx)] = np.asarray(P3, float)[:3, :3]
-    return out.ravel()
+    out = np.zeros(36)
+    out[_COV6] = np.asarray(P3, float)[:3, :3].ravel()
+    return out
 
 
 # --------------------------------------------------------------------------- messages
@@ -572,6 +576,12 @@ class LogWriter:
                          _TRUE_WALL_RGBA)]))
 
     # ------------------------------------------------------------------ writing
+    def map_due(self, t: float) -> bool:
+        """Whether :meth:`write` at ``t`` draws ``/slam/map`` and ``/doorway`` (every
+        :data:`MAP_PERIOD` s), so that the caller reads the map only then."""
+        return self.format == "mcap" and (
+            self._last_map_t is None or float(t) - self._last_map_t >= MAP_PERIOD - 1e-9)
+
     def write(self, t: float, u_ref: float, w_ref: float, encoders: Encoders,
               scan: Scan | None = None, truth: GroundTruth | None = None,
               extra: Mapping[str, float] | None = None, *,
@@ -644,18 +654,32 @@ class LogWriter:
                       m.tf([m.transform(t, WORLD, MAP, *self._map_in_world)]))
         pose = np.asarray(b.pose, float)
         self._put(POSE_TOPIC, "pose", t, m.pose_cov(t, MAP, pose, b.pose_cov))
-        if self._last_map_t is None or t - self._last_map_t >= MAP_PERIOD - 1e-9:
+        if b.walls is not None and self.map_due(t):
             self._last_map_t = t
-            hdr = m.header(t, MAP)
-            self._put(MAP_TOPIC, "markers", t, m.markers([
-                m.marker(hdr, "walls", _LINE_LIST, _segments(b.walls), (0.04, 0, 0),
-                         _WALL_RGBA),
-                m.marker(hdr, "corners", _SPHERE_LIST, b.corners, (0.1, 0.1, 0.1),
-                         _CORNER_RGBA),
-                m.marker(hdr, "corner_ellipses", _LINE_LIST, b.corner_ellipses,
-                         (0.015, 0, 0), _ELLIPSE_RGBA),
-            ]))
+            self._map(t, b)
+        if b.plan_version != self._plan_version:
+            self._plan_version = b.plan_version
+            self._put(PLAN_TOPIC, "path", t, m.path(t, MAP, b.plan))
+        # map → odom = (map → base_link) ∘ (odom → base_link)⁻¹
+        ox, oy, opsi = odom_pose
+        px, py, ppsi = pose.tolist()
+        yaw = ppsi - opsi
+        c, s = math.cos(yaw), math.sin(yaw)
+        return m.transform(t, MAP, ODOM, px - (c * ox - s * oy), py - (s * ox + c * oy),
+                           math.remainder(yaw, 2 * math.pi))
+
+    def _map(self, t: float, b: Beliefs) -> None:
+        """``/slam/map`` and ``/doorway`` of the beliefs ``b``."""
+        m = self._msg
         hdr = m.header(t, MAP)
+        self._put(MAP_TOPIC, "markers", t, m.markers([
+            m.marker(hdr, "walls", _LINE_LIST, _segments(b.walls), (0.04, 0, 0),
+                     _WALL_RGBA),
+            m.marker(hdr, "corners", _SPHERE_LIST, b.corners, (0.1, 0.1, 0.1),
+                     _CORNER_RGBA),
+            m.marker(hdr, "corner_ellipses", _LINE_LIST, b.corner_ellipses,
+                     (0.015, 0, 0), _ELLIPSE_RGBA),
+        ]))
         door = []
         if b.door is not None:
             dx, dy = (float(v) for v in b.door)
@@ -669,16 +693,6 @@ class LogWriter:
                                      np.vstack((b.door, tip)), (0.03, 0.08, 0.12),
                                      _ELLIPSE_RGBA))
         self._put(DOOR_TOPIC, "markers", t, m.markers(door))
-        if b.plan_version != self._plan_version:
-            self._plan_version = b.plan_version
-            self._put(PLAN_TOPIC, "path", t, m.path(t, MAP, b.plan))
-        # map → odom = (map → base_link) ∘ (odom → base_link)⁻¹
-        ox, oy, opsi = odom_pose
-        px, py, ppsi = pose.tolist()
-        yaw = ppsi - opsi
-        c, s = math.cos(yaw), math.sin(yaw)
-        return m.transform(t, MAP, ODOM, px - (c * ox - s * oy), py - (s * ox + c * oy),
-                           math.remainder(yaw, 2 * math.pi))
 
     def _put(self, topic: str, kind: str, t: float, msg) -> None:
         """Serialize ``msg`` (CDR) on ``topic``, registering its schema and channel."""

@@ -6,4 +6,4 @@ keys, their targets and today's figures.
 """
 
 #: the sections, in the order they run (modules of this package)
-SECTIONS = ("twin", "identification", "perception", "control", "loop", "view", "sweep")
+SECTIONS = ("twin", "identification", "perception", "control", "loop", "view", "log", "sweep")

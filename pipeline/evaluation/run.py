@@ -103,9 +103,12 @@ class Episode:
         if self.log is not None:
             beliefs = getattr(policy, "beliefs", None)
             mcap = getattr(self.log, "format", None) == "mcap"
+            if mcap and beliefs is not None:  # the map only when the log draws it
+                beliefs = beliefs(full=self.log.map_due(obs.t))
+            else:
+                beliefs = None
             self.log.write(obs.t, u_ref, w_ref, obs.encoders, obs.scan, truth,
-                           beliefs=beliefs() if mcap and beliefs is not None else None,
-                           map_in_world=self.frame)
+                           beliefs=beliefs, map_in_world=self.frame)
         return sample
 
     @staticmethod

@@ -276,3 +276,12 @@ def test_the_foxglove_layout_names_what_the_bag_has(bags):
 
     walk(layout["layout"])
     assert sorted(leaves) == sorted(panels)
+
+
+def test_the_preview_draws_a_bag(bags, tmp_path):
+    """pipeline/view/bag_preview.py (the README's picture, labelled as no screenshot)."""
+    from wheelchair_twin.pipeline.view.bag_preview import render
+
+    out = render(bags[0], tmp_path / "p.png", at=10.0)
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
