@@ -279,7 +279,7 @@ class _DeadReckoning:
     def __init__(self, rig: Rig | None) -> None:
         self.rig = rig
         self.x = self.y = self.psi = 0.0
-        self.P = np.zeros((3, 3))
+        self._p = (0.0,) * 6  # the upper triangle of P, row by row
         self._last: tuple[float, float, float] | None = None
         self._ticks: tuple[int, int] | None = None
 
@@ -304,15 +304,32 @@ class _DeadReckoning:
         return self.x, self.y, self.psi
 
     def _advance(self, ds: float, dpsi: float, var_s: float, var_psi: float) -> None:
+        """Move by the arc ``ds`` and the turn ``dpsi`` (midpoint heading), and propagate
+        ``P ← F P Fᵀ + G diag(var_s, var_psi) Gᵀ`` — written out on floats (the 3×3 numpy
+        products cost more than the rest of a period's log)."""
         mid = self.psi + 0.5 * dpsi
         c, s = math.cos(mid), math.sin(mid)
         if var_s or var_psi:
-            F = np.array([[1.0, 0.0, -ds * s], [0.0, 1.0, ds * c], [0.0, 0.0, 1.0]])
-            G = np.array([[c, -0.5 * ds * s], [s, 0.5 * ds * c], [0.0, 1.0]])
-            self.P = F @ self.P @ F.T + G @ np.diag((var_s, var_psi)) @ G.T
+            a, b, cc, d, e, f = self._p
+            al, be = -ds * s, ds * c  # F = I + [[0, 0, al], [0, 0, be], [0, 0, 0]]
+            h2 = 0.25 * ds * ds * var_psi
+            self._p = (
+                a + 2 * al * cc + al * al * f + c * c * var_s + s * s * h2,
+                b + al * e + be * cc + al * be * f + c * s * (var_s - h2),
+                cc + al * f - 0.5 * ds * s * var_psi,
+                d + 2 * be * e + be * be * f + s * s * var_s + c * c * h2,
+                e + be * f + 0.5 * ds * c * var_psi,
+                f + var_psi,
+            )
         self.x += ds * c
         self.y += ds * s
         self.psi = math.remainder(self.psi + dpsi, 2 * math.pi)
+
+    @property
+    def P(self) -> np.ndarray:
+        """(3, 3) covariance of (x, y, ψ)."""
+        a, b, c, d, e, f = self._p
+        return np.array([[a, b, c], [b, d, e], [c, e, f]])
 
 
 def twist_covariance(enc: Encoders, rig: Rig | None) -> tuple[float, float]:
@@ -355,14 +372,23 @@ class _Messages:
                                     orientation=self._quat(x=0.0, y=0.0, z=0.0, w=1.0))
         self._forever = T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0)
         self._empty_u8 = np.zeros(0, np.uint8)
+        self._hdr_ns: int | None = None
+        self._hdrs: dict[str, object] = {}
 
     def ns(self, t: float) -> int:
         return self.start_ns + to_ns(t)
 
     def header(self, t: float, frame: str):
+        """``std_msgs/Header`` at ``t`` in ``frame`` (shared by the messages of one instant)."""
         ns = self.ns(t)
-        return self._header(stamp=self._time(sec=ns // 1_000_000_000,
-                                             nanosec=ns % 1_000_000_000), frame_id=frame)
+        if ns != self._hdr_ns:
+            self._hdr_ns, self._hdrs = ns, {}
+        hdr = self._hdrs.get(frame)
+        if hdr is None:
+            hdr = self._hdrs[frame] = self._header(
+                stamp=self._time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
+                frame_id=frame)
+        return hdr
 
     def quat(self, psi: float):
         return self._quat(x=0.0, y=0.0, z=math.sin(psi / 2), w=math.cos(psi / 2))

@@ -51,7 +51,7 @@ def start_time(text: str) -> float:
     return value
 
 
-start_time.__name__ = "time"
+start_time.__name__ = f"{START_TIME.allowed()} since the Unix epoch, or an ISO 8601 time"
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -213,3 +213,24 @@ def test_scan_timing_and_minimum_range(tmp_path):
     assert scan.range_min == pytest.approx(0.13, abs=1e-6)
     assert scan.header.frame_id == "laser"
     assert RIG.range_min == pytest.approx(0.13)
+
+
+def test_the_pose_covariance_propagation_is_the_first_order_one():
+    """The writer's closed form of P ← F P Fᵀ + G Q Gᵀ against the matrices themselves."""
+    from wheelchair_twin.twin.logs import _DeadReckoning
+
+    rng = np.random.default_rng(0)
+    dr = _DeadReckoning(None)
+    P, psi = np.zeros((3, 3)), 0.0
+    for _ in range(200):
+        ds, dpsi = rng.normal(0, 0.05), rng.normal(0, 0.1)
+        vs, vp = rng.uniform(0, 1e-4, 2)
+        mid = psi + 0.5 * dpsi
+        c, s = math.cos(mid), math.sin(mid)
+        F = np.array([[1, 0, -ds * s], [0, 1, ds * c], [0, 0, 1]])
+        G = np.array([[c, -0.5 * ds * s], [s, 0.5 * ds * c], [0, 1]])
+        P = F @ P @ F.T + G @ np.diag((vs, vp)) @ G.T
+        psi = math.remainder(psi + dpsi, 2 * math.pi)
+        dr._advance(ds, dpsi, vs, vp)
+    np.testing.assert_allclose(dr.P, P, rtol=1e-12, atol=1e-18)
+    assert dr.psi == pytest.approx(psi, abs=1e-12)
