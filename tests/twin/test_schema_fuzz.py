@@ -158,8 +158,9 @@ def _load_gains_doc(doc: dict):
 
 @FUZZ
 @given(fields=st.fixed_dictionaries({}, optional={k: valid(s) for k, s in
-                                                   GAIN_SET.fields.items()}))
+                                                   GAIN_SET.fields.items() if k != "policy"}))
 def test_valid_gain_sets_load(fields):
+    """Sets of the paper's pipeline (a ``policy`` set stands alone: test_policy.py)."""
     floor = fields.get("theta_floor", [0.1, 0.005])
     theta0 = fields.get("theta0", [0.3759, 0.0188])
     assume(theta0[0] > floor[0] and theta0[1] > floor[1])
