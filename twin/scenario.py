@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from wheelchair_twin import models
+from wheelchair_twin.twin.clutter import Clutter, Layout
+from wheelchair_twin.twin.clutter import draw as draw_clutter
 from wheelchair_twin.twin.errors import InputError, read_toml
 from wheelchair_twin.twin.schema import (
     OCCUPANT_MASS,
@@ -35,6 +37,8 @@ from wheelchair_twin.twin.schema import (
     TableList,
     Text,
 )
+from wheelchair_twin.twin.walls import WALLS, Opening, through_door
+from wheelchair_twin.twin.walls import pieces as wall_pieces
 
 DISPOSITIONS = ("left", "middle", "right")
 
@@ -67,7 +71,8 @@ class Door:
 
 @dataclass(frozen=True)
 class Box:
-    """An axis-aligned box obstacle or floor patch: centre (x, y), half sizes (sx, sy)."""
+    """A piece of furniture or a floor patch, upright, its sides along the room's axes:
+    centre (x, y), half sizes (sx, sy); a ``cylinder`` (furniture only) has radius sx."""
 
     x: float
     y: float
@@ -75,6 +80,7 @@ class Box:
     sy: float
     height: float = 0.8
     friction: float = 1.0
+    shape: str = "box"  # "box" or "cylinder"
 
 
 @dataclass(frozen=True)
@@ -109,7 +115,14 @@ class SensorNoise:
 
 @dataclass(frozen=True)
 class RoomSpec:
-    """A generated room with one doorway (or none) and a room beyond it."""
+    """A generated room with one doorway (or none) and a room beyond it.
+
+    Its fields are in the room's frame (module doc), which is turned by ``rotation`` about
+    the world origin: :meth:`door`, :meth:`doors` and :meth:`to_world` give world
+    coordinates. ``openings`` cut its walls (:class:`twin.walls.Opening`: recesses,
+    alcoves, second doorways); ``door_reveal`` widens the doorway on each side through the
+    inner half of its wall (a stepped reveal in a thick wall).
+    """
 
     width: float = 4.0
     depth: float = 5.0
@@ -121,8 +134,12 @@ class RoomSpec:
     beyond: float = 3.0  # m, depth of the room behind the doorway
     furniture: tuple[Box, ...] = ()
     patches: tuple[Box, ...] = ()
+    rotation: float = 0.0  # rad, the room frame in the world, about the origin
+    door_reveal: float = 0.0  # m
+    openings: tuple[Opening, ...] = ()
 
-    def door(self) -> Door | None:
+    def door_span(self) -> tuple[float, float] | None:
+        """The doorway's x range in the room frame (None: no doorway)."""
         if self.door_width is None:
             return None
         w = self.door_width
@@ -132,10 +149,56 @@ class RoomSpec:
             x0 = self.width - w
         else:
             x0 = self.width / 2 + self.door_offset - w / 2
+        return (x0, x0 + w)
+
+    def door(self) -> Door | None:
+        """The doorway (world frame), None for a room without one."""
+        span = self.door_span()
+        if span is None:
+            return None
+        x0, x1 = span
         y = self.depth
         # crossing along +y, the chair's left is −x: the left jamb has the smaller x
-        jambs = np.array([[x0, y], [x0 + w, y]])
-        return Door(jambs, np.array([0.0, 1.0]), self.wall_thickness, self.disposition)
+        jambs = np.array([[x0, y], [x1, y]])
+        return self._world_door(Door(jambs, np.array([0.0, 1.0]), self.wall_thickness,
+                                     self.disposition))
+
+    def doors(self) -> tuple[Door, ...]:
+        """Every doorway (world frame): :meth:`door` and the openings through a wall that
+        are at least :data:`MIN_DOOR_WIDTH` wide."""
+        out = [] if self.door_width is None else [self.door()]
+        for o in self.openings:
+            if o.depth <= 0.0 and o.width >= MIN_DOOR_WIDTH:
+                jambs, normal = through_door(o.wall, self.width, self.depth, o.span)
+                out.append(self._world_door(Door(jambs, normal, self.wall_thickness,
+                                                 "second")))
+        return tuple(out)
+
+    def wall_pieces(self) -> list[tuple[str, tuple[float, float, float, float]]]:
+        """Named wall boxes (x0, y0, x1, y1) in the room frame (:func:`twin.walls.pieces`)."""
+        return wall_pieces(self.width, self.depth, self.beyond, self.wall_thickness,
+                           self.door_span(), self.door_reveal, self.openings)
+
+    def to_world(self, points: np.ndarray) -> np.ndarray:
+        """Room-frame points (…, 2) in the world frame."""
+        p = np.asarray(points, float)
+        if self.rotation == 0.0:
+            return p
+        c, s = math.cos(self.rotation), math.sin(self.rotation)
+        return p @ np.array([[c, s], [-s, c]])
+
+    def to_room(self, points: np.ndarray) -> np.ndarray:
+        """World points (…, 2) in the room frame."""
+        p = np.asarray(points, float)
+        if self.rotation == 0.0:
+            return p
+        c, s = math.cos(self.rotation), math.sin(self.rotation)
+        return p @ np.array([[c, -s], [s, c]])
+
+    def _world_door(self, d: Door) -> Door:
+        if self.rotation == 0.0:
+            return d
+        return replace(d, jambs=self.to_world(d.jambs), normal=self.to_world(d.normal))
 
 
 @dataclass(frozen=True)
@@ -158,6 +221,14 @@ class Scenario:
     def with_(self, **changes) -> Scenario:
         return replace(self, **changes)
 
+    def doorways(self) -> tuple[Door, ...]:
+        """The doorways the room declares (world frame): a generated room's (its doorway
+        and any second one), a user room's ``[door]``; none for a user room without
+        ``[door]``, whose doorways only its geometry shows (``pipeline.evaluation``)."""
+        if self.room is not None:
+            return self.room.doors()
+        return (self.door,) if self.door is not None else ()
+
 
 # --------------------------------------------------------------------------- the schema
 
@@ -179,7 +250,23 @@ def _box(what: str) -> Table:
                          doc="height (furniture)"),
         "friction": Number(lo=0.0, hi=10.0, lo_open=True, default=1.0,
                            doc="sliding friction (floor patches)"),
+        **({"shape": Choice(options=("box", "cylinder"), default="box",
+                            doc="a box, or a cylinder of radius sx (sy = sx)")}
+           if what == "box" else {}),
     })
+
+
+OPENING = Table(fields={
+    "wall": Choice(options=WALLS, default=REQUIRED,
+                   doc="the wall it is in (back: y = 0, left: x = 0, right: x = width, "
+                   "door: the doorway's)"),
+    "at": replace(_COORD, default=REQUIRED,
+                  doc="its centre along the wall: x (back, door) or y (left, right)"),
+    "width": Number(lo=0.05, hi=20.0, unit="m", default=REQUIRED, doc="its width"),
+    "depth": Number(lo=0.0, hi=5.0, unit="m", default=0.0,
+                    doc="0: through the wall (a second doorway if at least a door's "
+                    "width); else an alcove this deep from the wall's face, closed behind"),
+})
 
 
 ROOM = Table(doc="a generated room", default=REQUIRED, fields={
@@ -201,10 +288,19 @@ ROOM = Table(doc="a generated room", default=REQUIRED, fields={
     "furniture": TableList(table=_box("box"), default=(), doc="boxes on the floor"),
     "patches": TableList(table=_box("patch"), default=(), doc="floor patches"),
     "no_door": Flag(default=False, doc="a room without a doorway"),
+    "rotation_deg": Number(lo=-360.0, hi=360.0, unit="°", default=0.0,
+                           doc="the room turned about the world origin; its own fields "
+                           "(sizes, furniture, openings) are in the room's frame"),
+    "door_reveal": Number(lo=0.0, hi=0.5, unit="m", default=0.0,
+                          doc="the doorway this much wider on each side through the inner "
+                          "half of its wall (a stepped reveal)"),
+    "openings": TableList(table=OPENING, default=(),
+                          doc="gaps in the walls: recesses, alcoves, second doorways"),
 })
 USER_ROOM = Table(doc="a user MJCF room", default=REQUIRED, fields={
     "mjcf": FilePath(what="MJCF file", default=REQUIRED,
-                     doc="the room's MJCF (then [door] is required)"),
+                     doc="the room's MJCF; [door] optional (without it the chair looks "
+                     "for a doorway)"),
 })
 DOOR = Table(doc="the doorway of a user room", fields={
     "jambs": Rows(cols=(_COORD, _COORD), names="[x, y]", min_rows=2, max_rows=2,
@@ -297,11 +393,7 @@ def from_dict(doc: dict, source: str | Path = "<scenario>") -> Scenario:
     mjcf_path = None
     if user_room:
         mjcf_path = v["room"]["mjcf"]
-        if v["door"] is None:
-            raise InputError(
-                src, "door", "a user MJCF room needs a [door] table with jambs = [[x, y], [x, y]]"
-            )
-        door = _door(src, v["door"])
+        door = _door(src, v["door"]) if v["door"] is not None else None
     elif v["door"] is not None:
         raise InputError(src, "door", "[door] is only for user MJCF rooms; set room.door_width")
     else:
@@ -309,9 +401,13 @@ def from_dict(doc: dict, source: str | Path = "<scenario>") -> Scenario:
         door = room.door()
     s = v["start"]
     start = np.array([s["x"], s["y"], math.radians(s["psi_deg"])])
-    if room is not None and not (0.3 < start[0] < room.width - 0.3 and 0.3 < start[1] < room.depth):
-        raise InputError(src, "start", f"the start pose must lie inside the room: x in (0.3, "
-                         f"{room.width - 0.3:g}) m, y in (0.3, {room.depth:g}) m")
+    if room is not None:
+        sx, sy = room.to_room(start[:2])
+        if not (0.3 < sx < room.width - 0.3 and 0.3 < sy < room.depth):
+            frame = " in the room's frame (turned by rotation_deg)" if room.rotation else ""
+            raise InputError(src, "start", f"the start pose must lie inside the room{frame}: "
+                             f"x in (0.3, {room.width - 0.3:g}) m, y in (0.3, "
+                             f"{room.depth:g}) m")
     person = None
     if v["person"] is not None:
         arr = np.array(v["person"]["waypoints"], float)
@@ -350,10 +446,49 @@ def _room(src: Path, d: dict) -> RoomSpec:
             raise InputError(src, "room.door_offset", "the doorway must lie within the wall: "
                              f"|door_offset| ≤ {width / 2 - lo:g} m")
     furniture = tuple(Box(**b) for b in d["furniture"])
+    for i, b in enumerate(furniture):
+        if b.shape == "cylinder" and b.sy != b.sx:
+            raise InputError(src, f"room.furniture[{i}].sy", "a cylinder has radius sx; "
+                             f"sy must equal it ({b.sx:g}), got {b.sy:g}")
     patches = tuple(Box(**b) for b in d["patches"])
-    return RoomSpec(width, d["depth"], d["wall_thickness"], d["wall_height"],
+    room = RoomSpec(width, d["depth"], d["wall_thickness"], d["wall_height"],
                     None if d["no_door"] else door_width, disp, offset, d["beyond"],
-                    furniture, patches)
+                    furniture, patches, math.radians(d["rotation_deg"]), d["door_reveal"],
+                    tuple(Opening(**o) for o in d["openings"]))
+    _check_openings(src, room)
+    return room
+
+
+def _check_openings(src: Path, room: RoomSpec) -> None:
+    """Openings lie within their walls, clear of the corners, of the doorway (and its
+    reveal) and of each other; a reveal leaves wall beside the doorway."""
+    gap = 0.05  # m of wall that must remain between two gaps and at a corner
+    span = room.door_span()
+    if room.door_reveal > 0.0:
+        if span is None:
+            raise InputError(src, "room.door_reveal", "a room without a doorway has no "
+                             "reveal; leave door_reveal out")
+        sides = [a for a in (span[0], room.width - span[1]) if a > 1e-9]
+        if any(a < room.door_reveal + gap for a in sides):
+            raise InputError(src, "room.door_reveal", f"{room.door_reveal:g} m leaves less "
+                             f"than {gap:g} m of wall beside the doorway")
+    taken: dict[str, list[tuple[float, float, str]]] = {w: [] for w in WALLS}
+    if span is not None:
+        r = room.door_reveal
+        taken["door"].append((span[0] - r, span[1] + r, "the doorway"))
+    for i, o in enumerate(room.openings):
+        where = f"room.openings[{i}]"
+        length = room.width if o.wall in ("back", "door") else room.depth
+        a0, a1 = o.span
+        if not (gap <= a0 and a1 <= length - gap):
+            raise InputError(src, where, f"the opening ({a0:g} … {a1:g} m along the "
+                             f"{o.wall} wall) must lie within it, {gap:g} m from its ends "
+                             f"(0 … {length:g} m)")
+        for b0, b1, what in taken[o.wall]:
+            if a0 < b1 + gap and b0 < a1 + gap:
+                raise InputError(src, where, f"the opening overlaps {what} (keep {gap:g} m "
+                                 "of wall between them)")
+        taken[o.wall].append((a0, a1, f"room.openings[{i}]"))
 
 
 def _door(src: Path, d: dict) -> Door:
@@ -395,11 +530,16 @@ def random_scenario(
     door: bool = True,
     noise: SensorNoise | None = None,
     occupant_mass: float | tuple[float, float] = 55.0,
+    clutter: Clutter | None = None,
 ) -> Scenario:
-    """A seeded random room with a doorway (or none), start pose, maybe a person.
+    """A seeded random room with a doorway (or none), start pose, maybe a person, maybe
+    clutter (:mod:`twin.clutter`: furniture, recesses, wide alcoves, thick walls, a second
+    doorway, the room turned).
 
     The start is ``start_distance`` from the door's midpoint (axle centre), the heading is
-    within ``±heading_offset`` of the bearing to the door; rooms are sized to fit.
+    within ``±heading_offset`` of the bearing to the door; rooms are sized to fit. The
+    clutter comes from a stream of its own: the room, doorway, start and person of a seed
+    are the same with clutter or without (the room turned with it, when it turns).
     """
     rng = np.random.default_rng(seed)
     lo, hi = (door_width, door_width) if np.isscalar(door_width) else door_width
@@ -426,12 +566,40 @@ def random_scenario(
     if door and rng.uniform() < person_probability:
         person = _random_person(rng, dr)
     mass = occupant_mass if np.isscalar(occupant_mass) else float(rng.uniform(*occupant_mass))
+    start = np.array([pos[0], pos[1], psi])
+    if clutter is not None and clutter.any:
+        spec, start, person = _cluttered(seed, clutter, spec, start, person,
+                                         (lo, hi), door)
+        dr = spec.door() if door else dr
     return Scenario(
-        name=f"random-{seed}", start=np.array([pos[0], pos[1], psi]),
+        name=f"random-{seed}", start=start,
         door=dr if door else None, room=spec, person=person,
         noise=noise or SensorNoise(), occupant_mass=float(mass), seed=seed,
         source=f"random_scenario({seed})",
     )
+
+
+def _cluttered(seed: int, clutter: Clutter, spec: RoomSpec, start: np.ndarray,
+               person: PersonPath | None, door_widths: tuple[float, float], door: bool) \
+        -> tuple[RoomSpec, np.ndarray, PersonPath | None]:
+    """``spec`` with clutter drawn from the seed's clutter stream, and the start and the
+    person turned with the room (all drawn in the room's frame)."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
+    layout = Layout(spec.width, spec.depth, spec.wall_thickness,
+                    spec.door_span() if door else None, start, door_widths)
+    c = draw_clutter(rng, clutter, layout)
+    spec = replace(spec, wall_thickness=c.wall_thickness, door_reveal=c.door_reveal,
+                   rotation=c.rotation, openings=tuple(c.openings),
+                   furniture=tuple(Box(p.x, p.y, p.sx, p.sy, p.height, shape=p.shape)
+                                   for p in c.furniture))
+    if spec.rotation != 0.0:
+        start = np.array([*spec.to_world(start[:2]),
+                          math.remainder(start[2] + spec.rotation, 2 * math.pi)])
+        if person is not None:
+            w = person.waypoints
+            person = replace(person, waypoints=np.column_stack((spec.to_world(w[:, :2]),
+                                                                w[:, 2])))
+    return spec, start, person
 
 
 def _random_person(rng: np.random.Generator, door: Door) -> PersonPath:

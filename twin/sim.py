@@ -21,8 +21,6 @@ not at every physics step.
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import math
 from dataclasses import dataclass
 
@@ -31,8 +29,9 @@ import numpy as np
 
 from wheelchair_twin.twin.errors import InputError
 from wheelchair_twin.twin.observation import Encoders, GroundTruth, Observation, Scan
+from wheelchair_twin.twin.outlines import outlines
 from wheelchair_twin.twin.scenario import Scenario
-from wheelchair_twin.twin.scene import CHAIR_PREFIX, build
+from wheelchair_twin.twin.scene import CHAIR_PREFIX, build, compile_scene
 
 CONTROL_PERIOD = 0.1  # s (paper §III)
 CHUNK_STEPS = 10
@@ -61,16 +60,11 @@ class Twin:
     def __init__(self, scenario: Scenario, seed: int | None = None, *, laser: bool = True):
         self.scenario = scenario
         self.laser_enabled = laser
-        with _scene_garbage_freed():
-            scene = build(scenario)
-            obstacles, people = list(scene.obstacles), list(scene.people)
-            xml, assets = scene.root.to_xml_string(), scene.root.get_assets()
-            del scene
-        try:
-            self.model = mujoco.MjModel.from_xml_string(xml, assets)
-        except ValueError as exc:
-            src = scenario.mjcf or scenario.chair_xml or scenario.source
-            raise InputError(src, "mjcf", f"MuJoCo cannot compile the scene: {exc}") from None
+        scene = build(scenario)
+        obstacles, people = list(scene.obstacles), list(scene.people)
+        self.model = compile_scene(scene, scenario.mjcf or scenario.chair_xml
+                                   or scenario.source)
+        del scene
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._steps_per_period = int(round(CONTROL_PERIOD / m.opt.timestep))
@@ -79,6 +73,8 @@ class Twin:
                              "the physics timestep must divide 10 ms evenly")
         name = lambda kind, n: mujoco.mj_name2id(m, kind, CHAIR_PREFIX + n)  # noqa: E731
         self._body = name(mujoco.mjtObj.mjOBJ_BODY, "chair")
+        # the free joint that carries the chair (on its root body: the scene's base)
+        self._root_dof = int(m.jnt_dofadr[m.body_jntadr[m.body_rootid[max(self._body, 0)]]])
         self._site_h = name(mujoco.mjtObj.mjOBJ_SITE, "h")
         self._site_laser = name(mujoco.mjtObj.mjOBJ_SITE, "laser")
         self._footprint = name(mujoco.mjtObj.mjOBJ_GEOM, "footprint")
@@ -106,6 +102,7 @@ class Twin:
         self._geom_code[self._obstacles] = 2
         self._is_obstacle = self._geom_code == 2
         self._boxes_cache: np.ndarray | None = None
+        self._rest: mujoco.MjData | None = None
         # obstacles that move (people, mocap bodies): indices into _obstacles, and the
         # half size of their boxes (bounding sphere + footprint radius + 0.5 m)
         self._moving = np.flatnonzero(m.body_mocapid[m.geom_bodyid[self._obstacles]] >= 0)
@@ -269,17 +266,28 @@ class Twin:
         return float(amps / kpt), float(amps / kpr)
 
     def obstacle_outlines(self) -> list[np.ndarray]:
-        """(4, 2) world outlines of the static box obstacles (walls, furniture), for plots."""
-        m, d = self.model, self.data
-        out = []
-        for g in self._obstacles:
-            if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX or m.geom_bodyid[g] != 0:
-                continue
-            sx, sy = m.geom_size[g][:2]
-            rot = d.geom_xmat[g].reshape(3, 3)[:2, :2]
-            local = np.array([[-sx, -sy], [sx, -sy], [sx, sy], [-sx, sy]])
-            out.append(d.geom_xpos[g][:2] + local @ rot.T)
-        return out
+        """(k, 2) world outlines of the static obstacles (walls, furniture, of any room and
+        any shape) where the laser's plane cuts them (:func:`twin.outlines.outlines`)."""
+        return list(self.obstacle_sections().values())
+
+    def obstacle_sections(self) -> dict[str, np.ndarray]:
+        """:meth:`obstacle_outlines` by geom name (for the judgement of runs)."""
+        m = self.model
+        static = [g for g in self._obstacles if m.body_weldid[m.geom_bodyid[g]] == 0
+                  and m.body_mocapid[m.geom_bodyid[g]] < 0]
+        return outlines(m, self._data_at_rest(), static, self.laser_height)
+
+    @property
+    def laser_height(self) -> float:
+        """Height of the laser above the floor with the chair at rest (m)."""
+        return float(self._data_at_rest().site_xpos[self._site_laser][2])
+
+    def _data_at_rest(self) -> mujoco.MjData:
+        """A data at the model's rest pose (static geoms do not move)."""
+        if self._rest is None:
+            self._rest = mujoco.MjData(self.model)
+            mujoco.mj_kinematics(self.model, self._rest)
+        return self._rest
 
     # ------------------------------------------------------------------ helpers
     def _near_obstacle(self) -> bool:
@@ -349,7 +357,8 @@ class Twin:
 
     def _body_velocity(self) -> np.ndarray:
         """World-frame linear velocity (x, y) of the axle centre."""
-        return self.data.qvel[0:2].copy()
+        a = self._root_dof
+        return self.data.qvel[a:a + 2].copy()
 
     def _place_people(self, t: float) -> None:
         """Move the person towards where its path says it is at ``t``, at walking pace
@@ -414,27 +423,6 @@ class Twin:
             wheel_radius=float(numeric("wheel_radius")[0]),
             laser_mount=(float(laser[0]), float(laser[1])),
         )
-
-
-@contextlib.contextmanager
-def _scene_garbage_freed():
-    """Build the MJCF scene with the cyclic collector paused, then free it while young.
-
-    dm_control's MJCF tree is thousands of objects in reference cycles (children and
-    parents), garbage once the model is compiled. Left to the collector, young
-    collections during the build promote it, and every few twins its remains start a
-    full collection of the whole heap (~10⁵ objects: 0.1 s and more, inside whatever
-    runs then). Built with the collector paused, all of it is still in the youngest
-    generation afterwards, and one collection of that generation (a few ms) frees it.
-    """
-    was_on = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was_on:
-            gc.enable()
-            gc.collect(0)
 
 
 def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:

@@ -118,13 +118,6 @@ def test_broken_mjcf_room(tmp_path, capsys):
     assert code == 2 and str(room) in err and "Traceback" not in err
 
 
-def test_user_room_without_door_fields(tmp_path, capsys):
-    f = tmp_path / "s.toml"
-    f.write_text(f'[room]\nmjcf = "{DATA / "user_room.xml"}"\n[start]\nx=2\ny=1\n')
-    code, err = _cli(capsys, "excite", "--scenario", str(f), "--out", str(tmp_path / "x.csv"))
-    assert code == 2 and "door" in err and str(f) in err
-
-
 def test_broken_chair_mjcf(tmp_path, capsys):
     chair = tmp_path / "chair.xml"
     chair.write_text("<mujoco><worldbody><body name='chair'/></worldbody></mujoco>")
