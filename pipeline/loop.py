@@ -146,6 +146,7 @@ class DoorCrossing:
         self._backoff_since: float | None = None  # start of the back-off under way
         self._tracking_since = 0.0
         self._ref: tuple | None = None  # (trajectory, t, its state at t), see _desired
+        self._widths: list[float] = []  # widths of the detections of the doorway tracked
 
     def _make_localizer(self):
         if self.config.localization == "odometry":
@@ -203,6 +204,8 @@ class DoorCrossing:
             self.phase = Phase.TRACK
         else:
             self.localizer.update(feats, door)
+        if door is not None:
+            self._note_width(door)
         if self.phase == Phase.DONE:
             return self._command(0.0, 0.0)
         pose_h = self.pose_h()
@@ -449,6 +452,20 @@ class DoorCrossing:
         if w != 0.0 and scan is not None and self._path_obstructed(scan, u, w):
             return 0.0
         return w
+
+    @property
+    def door_width(self) -> float | None:
+        """The width of the doorway the chair is crossing, as the pipeline sees it: the
+        median width of the detections that fell within 0.3 m of its doorway estimate
+        (None before the first)."""
+        return float(np.median(self._widths)) if self._widths else None
+
+    def _note_width(self, door: Doorway) -> None:
+        (mx, my), (x, y, psi) = door.midpoint.tolist(), self.localizer.pose.tolist()
+        gx, gy = (float(v) for v in self.localizer.door)
+        c, s = math.cos(psi), math.sin(psi)
+        if math.hypot(x + c * mx - s * my - gx, y + s * mx + c * my - gy) < 0.3:
+            self._widths.append(float(door.width))
 
     def _command(self, u_ref: float, w_ref: float) -> tuple[float, float]:
         self._last_cmd = (float(u_ref), float(w_ref))

@@ -21,7 +21,7 @@ the back wall.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -124,6 +124,7 @@ def draw(rng: np.random.Generator, c: Clutter, room: Layout) -> Drawn:
                 out.door_reveal = reveal
     taken = _taken(room)
     approaches = [_approach_main(room)]
+    room = replace(room, wall_thickness=out.wall_thickness)
     if u[1] < c.second_door:
         o = _place_opening(rng, room, taken, ("back", "left", "right"),
                            room.door_widths, (0.0, 0.0))
@@ -141,7 +142,8 @@ def draw(rng: np.random.Generator, c: Clutter, room: Layout) -> Drawn:
         if o is not None:
             out.openings.append(o)
     if u[4] < c.rotate:
-        out.rotation = float(rng.uniform(-math.pi, math.pi))
+        # drawn in degrees: a scenario file (in degrees) gives the same angle exactly
+        out.rotation = math.radians(float(rng.uniform(-180.0, 180.0)))
     if u[5] < c.furniture:
         n = int(rng.integers(c.pieces[0], c.pieces[1] + 1))
         keep_out = approaches + [_mouth(o, W, D, MOUTH) for o in out.openings]
@@ -182,8 +184,10 @@ def _place_opening(rng, room: Layout, taken, walls, widths, depths) -> Opening |
         if hi <= lo:
             continue
         at = float(rng.uniform(lo, hi))
+        # an alcove's closing boxes reach a wall's thickness beyond its gap
         a0, a1 = at - width / 2, at + width / 2
-        if any(a0 < b1 + 0.1 and b0 < a1 + 0.1 for b0, b1 in taken[wall]):
+        gap = 0.1 + room.wall_thickness
+        if any(a0 < b1 + gap and b0 < a1 + gap for b0, b1 in taken[wall]):
             continue
         o = Opening(wall, at, width, depth)
         if _rect_point(_mouth(o, room.width, room.depth, START_CLEAR - 0.3), room.start[:2]) \

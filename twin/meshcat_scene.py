@@ -194,10 +194,7 @@ class MeshcatScene:
         """Row of the chair body in :meth:`poses`."""
         laser = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, CHAIR_PREFIX + "laser")
         self.laser_height = float(m.site_pos[laser][2]) if laser >= 0 else 0.3
-        tops = [float(m.geom_pos[g][2] + m.geom_size[g][2]) for g in range(m.ngeom)
-                if m.geom_bodyid[g] == 0 and m.geom_group[g] == 0
-                and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
-        self.overlay_height = max(tops, default=1.0) + 0.05
+        self.overlay_height = max(_static_tops(m), default=1.0) + 0.05
         """Height (m) at which 2-D overlays are drawn: just above the walls, seen from above."""
 
     # ------------------------------------------------------------------ drawing
@@ -234,3 +231,20 @@ class MeshcatScene:
     def chair_path(self) -> str:
         """Path of the node that carries the chair body."""
         return next(n.path for n in self.moving if n.body == self.chair_body)
+
+
+def _static_tops(m: mujoco.MjModel) -> list[float]:
+    """World heights of the tops of the walls and furniture (group 0 geoms of bodies that
+    do not move), of any shape and in any body (a user room's are often in one)."""
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    out = []
+    for g in range(m.ngeom):
+        b = m.geom_bodyid[g]
+        if m.geom_group[g] != 0 or m.body_weldid[b] != 0 or m.body_mocapid[b] >= 0 \
+                or m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
+            continue
+        rot = d.geom_xmat[g].reshape(3, 3)
+        centre = d.geom_xpos[g] + rot @ m.geom_aabb[g, :3]
+        out.append(float(centre[2] + np.abs(rot[2]) @ m.geom_aabb[g, 3:]))
+    return out

@@ -72,15 +72,17 @@ def world_points(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> np.ndarray | No
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
-    """(k, 2) convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
+    """(k, 2) convex hull of 2-D points, counter-clockwise (Andrew's monotone chain),
+    without points on its edges (within rounding)."""
     pts = np.unique(np.round(np.asarray(points, float), 12), axis=0)
     if len(pts) < 3:
         return pts
+    eps = 1e-9 * float(np.ptp(pts, axis=0).max()) ** 2  # collinear within rounding
 
     def half(seq):
         out: list[np.ndarray] = []
         for p in seq:
-            while len(out) >= 2 and _cross(out[-2], out[-1], p) <= 0:
+            while len(out) >= 2 and _cross(out[-2], out[-1], p) <= eps:
                 out.pop()
             out.append(p)
         return out

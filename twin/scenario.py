@@ -562,6 +562,10 @@ def random_scenario(
         raise RuntimeError("could not place the chair")
     bearing = math.atan2(mid[1] - pos[1], mid[0] - pos[0])
     psi = bearing + float(rng.uniform(-heading_offset, heading_offset))
+    for _ in range(50):  # rare (1 seed in 400): the chair would stand in a wall
+        if _footprint_inside(pos, psi, width, depth, dr):
+            break
+        psi = bearing + float(rng.uniform(-heading_offset, heading_offset))
     person = None
     if door and rng.uniform() < person_probability:
         person = _random_person(rng, dr)
@@ -579,6 +583,23 @@ def random_scenario(
     )
 
 
+def _footprint_inside(pos: np.ndarray, psi: float, width: float, depth: float,
+                      door: Door) -> bool:
+    """Is the default chair's footprint at (pos, psi) clear of the room's walls (its
+    corners inside the interior, or in the doorway)?"""
+    from wheelchair_twin.twin.chair import ChairParameters
+
+    p = ChairParameters()
+    c, s = math.cos(psi), math.sin(psi)
+    (x0, _), (x1, _) = door.jambs
+    for fx in (-p.rear, p.front):
+        for fy in (-p.width / 2, p.width / 2):
+            x, y = pos[0] + c * fx - s * fy, pos[1] + s * fx + c * fy
+            if not (0.0 < x < width and 0.0 < y and (y < depth or x0 < x < x1)):
+                return False
+    return True
+
+
 def _cluttered(seed: int, clutter: Clutter, spec: RoomSpec, start: np.ndarray,
                person: PersonPath | None, door_widths: tuple[float, float], door: bool) \
         -> tuple[RoomSpec, np.ndarray, PersonPath | None]:
@@ -593,8 +614,9 @@ def _cluttered(seed: int, clutter: Clutter, spec: RoomSpec, start: np.ndarray,
                    furniture=tuple(Box(p.x, p.y, p.sx, p.sy, p.height, shape=p.shape)
                                    for p in c.furniture))
     if spec.rotation != 0.0:
-        start = np.array([*spec.to_world(start[:2]),
-                          math.remainder(start[2] + spec.rotation, 2 * math.pi)])
+        # the heading as radians(a value in degrees), which a scenario file gives exactly
+        psi = math.radians(math.degrees(math.remainder(start[2] + spec.rotation, 2 * math.pi)))
+        start = np.array([*spec.to_world(start[:2]), psi])
         if person is not None:
             w = person.waypoints
             person = replace(person, waypoints=np.column_stack((spec.to_world(w[:, :2]),

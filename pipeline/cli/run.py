@@ -86,8 +86,10 @@ def summary(result) -> str:
 
     lines = [
         f"scenario   {sc.name} (door {sc.door.width:.2f} m, {sc.door.disposition})"
-        if sc.door else f"scenario   {sc.name} (no door)",
+        if sc.door else f"scenario   {sc.name} (no door declared)" if sc.mjcf
+        else f"scenario   {sc.name} (no door)",
         f"result     {m.result}{'' if m.crossed else '  — not crossed'}",
+        f"doorway    {_doorway(m)}",
         f"collision  {'yes: ' + ', '.join(m.contacts) if m.collision else 'no'}",
         f"clearance  {f(m.min_clearance_m, 'm', '.3f')} (closest approach)",
         f"time       {f(m.time_s, 's', '.1f')}",
@@ -99,6 +101,17 @@ def summary(result) -> str:
         "θ̂          " + " ".join(f"{v:.4f}" for v in m.theta_hat),
     ]
     return "\n".join(lines)
+
+
+def _doorway(m) -> str:
+    """Which doorway: the pipeline's estimate placed in the world, and the true one."""
+    est = "none found" if m.doorway_estimate_xy is None else (
+        f"({m.doorway_estimate_xy[0]:.2f}, {m.doorway_estimate_xy[1]:.2f}) m, "
+        f"{m.doorway_estimate_width_m:.2f} m wide (the pipeline's estimate)")
+    if m.doorway_xy is None:
+        return est + "; the chair went through none"
+    return (f"{est}; true ({m.doorway_xy[0]:.2f}, {m.doorway_xy[1]:.2f}) m, "
+            f"{m.doorway_width_m:.2f} m")
 
 
 def cmd_run(args: argparse.Namespace) -> int:

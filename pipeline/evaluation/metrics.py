@@ -55,6 +55,10 @@ class Metrics:
     slam_heading_error_at_door_deg: float
     nees_mean: float
     contacts: list[str]
+    doorway_xy: list[float] | None = None
+    doorway_width_m: float = math.nan
+    doorway_estimate_xy: list[float] | None = None
+    doorway_estimate_width_m: float = math.nan
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -73,10 +77,39 @@ def footprint_corners(axle: np.ndarray, rear: float, front: float, width: float)
     return np.array([x, y]) + local @ np.array([[c, s], [-s, c]])
 
 
+def judged_door(samples: list[Sample], doorways, outlines: dict[str, np.ndarray], chair):
+    """The true doorway a run is judged against: of the room's declared ``doorways``
+    (``Scenario.doorways()``) the one the chair's footprint ended beyond (else the one
+    nearest its end); in a room that declares none, the doorway its path went through as
+    the room's geometry (``outlines``, :mod:`pipeline.evaluation.passage`) shows; None
+    if there is none."""
+    if not samples:
+        return doorways[0] if doorways else None
+    if not doorways:
+        from wheelchair_twin.pipeline.evaluation.passage import doorway_crossed
+
+        path = np.array([s.axle[:2] for s in samples])
+        return doorway_crossed(outlines, path, chair.width)
+    if len(doorways) == 1:
+        return doorways[0]
+    rear, front = -chair.footprint[0], chair.footprint[1]
+    corners = footprint_corners(samples[-1].axle, rear, front, chair.width)
+    end = np.asarray(samples[-1].axle[:2])
+
+    def rank(d):
+        past = float(((corners - d.jambs[0]) @ d.normal).min())
+        return (past <= 0.0, float(np.hypot(*(end - d.midpoint))))
+
+    return min(doorways, key=rank)
+
+
 def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.ndarray,
-            frame: np.ndarray | None, dt: float = 0.1, beyond_limit: float = 1.5) -> Metrics:
-    """Judge a run. ``door`` is the scenario's true door (metrics only), ``chair`` the
-    :class:`twin.sim.ChairGeometry`, ``frame`` the true axle pose at door detection."""
+            frame: np.ndarray | None, dt: float = 0.1, beyond_limit: float = 1.5,
+            estimate: tuple[np.ndarray, float] | None = None) -> Metrics:
+    """Judge a run. ``door`` is the true doorway it is judged against (:func:`judged_door`;
+    metrics only), ``chair`` the :class:`twin.sim.ChairGeometry`, ``frame`` the true axle
+    pose at door detection, ``estimate`` the pipeline's doorway (midpoint in its global
+    frame, width) that ``frame`` places in the world for the report."""
     t = np.array([s.t for s in samples])
     contacts = sorted({c for s in samples for c in s.contacts})
     clearance = min((s.clearance for s in samples), default=math.inf)
@@ -133,7 +166,21 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
         slam_error_at_door_m=err_at_door, slam_heading_error_at_door_deg=head_at_door,
         nees_mean=float(np.mean(nees_values)) if nees_values else math.nan,
         contacts=contacts,
+        doorway_xy=[float(v) for v in door.midpoint] if door is not None else None,
+        doorway_width_m=door.width if door is not None else math.nan,
+        doorway_estimate_xy=_in_world(frame, estimate[0]) if (
+            estimate is not None and frame is not None) else None,
+        doorway_estimate_width_m=float(estimate[1]) if estimate is not None else math.nan,
     )
+
+
+def _in_world(frame: np.ndarray, point: np.ndarray) -> list[float]:
+    """A point of the SLAM's global frame in the world (the frame: the true axle pose at
+    the first detection)."""
+    x, y, psi = (float(v) for v in frame)
+    px, py = (float(v) for v in point)
+    c, s = math.cos(psi), math.sin(psi)
+    return [x + c * px - s * py, y + s * px + c * py]
 
 
 def _h(axle: np.ndarray, a: float) -> np.ndarray:

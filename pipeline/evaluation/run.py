@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wheelchair_twin.pipeline.evaluation.metrics import Metrics, Sample, compute
+from wheelchair_twin.pipeline.evaluation.metrics import Metrics, Sample, compute, judged_door
 from wheelchair_twin.pipeline.loop import DT, DoorCrossing, LoopConfig, Snapshot
 
 
@@ -28,7 +28,8 @@ class RunResult:
     pipeline: DoorCrossing
     frame: np.ndarray | None  # true axle pose at door detection (the SLAM frame)
     scenario: object
-    walls: list[np.ndarray]  # true obstacle outlines (world), for plots
+    walls: list[np.ndarray]  # true obstacle outlines (world) at the laser's height
+    door: object = None  # the true doorway the run was judged against (twin.scenario.Door)
 
 
 def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None = None,
@@ -79,8 +80,14 @@ def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None
                 break
         obs = tw.step(u_ref, w_ref)
     result = pipe.result if pipe.result != "running" else "timeout"
-    metrics = compute(samples, scenario.door, tw.chair, result=result,
-                      theta_hat=pipe.controller.theta_hat, frame=frame, dt=DT)
+    sections = tw.obstacle_sections()
+    door = judged_door(samples, scenario.doorways(), sections, tw.chair)
+    estimate = (np.asarray(pipe.localizer.door, float), pipe.door_width) \
+        if pipe.started and pipe.door_width is not None else None
+    metrics = compute(samples, door, tw.chair, result=result,
+                      theta_hat=pipe.controller.theta_hat, frame=frame, dt=DT,
+                      estimate=estimate)
     if progress is not None:
         progress(1.0)
-    return RunResult(metrics, samples, snaps, pipe, frame, scenario, tw.obstacle_outlines())
+    return RunResult(metrics, samples, snaps, pipe, frame, scenario, list(sections.values()),
+                     door)

@@ -33,6 +33,13 @@ person_probability = 0.33
 occupant_mass = [55.0, 125.0]
 range_sigma = 0.01
 dropout = 0.0
+clutter = 0.0            # chances of clutter (twin.clutter): furniture against the walls
+furniture = [2, 6]       #   and in the corners (this many pieces), a recess narrower than
+recess = 0.0             #   the chair, an alcove wider than a door, the room turned, thick
+wide_opening = 0.0       #   walls with a stepped reveal, a second doorway
+rotate = 0.0
+thick_walls = 0.0
+second_door = 0.0
 
 [criteria]               # pass criteria (pipeline.evaluation.comfort.ComfortLimits + success)
 success_rate = 0.98
@@ -110,6 +117,10 @@ GAIN_SET = Table(fields={
     "localization": Choice(options=("slam", "odometry"), default="slam",
                            doc="pose source of the loop"),
 })
+def _CHANCE(what: str) -> Number:  # noqa: N802 - reads as a field type
+    return Number(lo=0.0, hi=1.0, default=0.0, doc=f"chance of {what}")
+
+
 #: the ``[scenarios]`` table (the defaults of :class:`ScenarioDistribution`)
 SCENARIOS = Table(default={}, fields={
     "door_width": Span(item=Number(lo=MIN_DOOR_WIDTH, hi=4.0, unit="m"), default=(0.8, 1.1),
@@ -127,6 +138,14 @@ SCENARIOS = Table(default={}, fields={
     "range_sigma": Number(lo=0.0, hi=0.5, unit="m", default=0.01, doc="laser range noise σ"),
     "dropout": Number(lo=0.0, hi=1.0, hi_open=True, default=0.0,
                       doc="probability that a beam returns nothing"),
+    "clutter": _CHANCE("furniture against the walls and in the corners (twin.clutter)"),
+    "furniture": Span(item=Number(lo=0, hi=30, integer=True), default=(2, 6),
+                      doc="pieces of furniture in a furnished room, uniform"),
+    "recess": _CHANCE("a recess narrower than the chair in a wall"),
+    "wide_opening": _CHANCE("an opening wider than a doorway, into an alcove"),
+    "rotate": _CHANCE("the room turned by a uniform angle (walls at any angle to the axes)"),
+    "thick_walls": _CHANCE("thick walls (0.2–0.4 m) with a stepped reveal at the doorway"),
+    "second_door": _CHANCE("a second doorway, in a side or the back wall"),
 })
 #: the ``[criteria]`` table (success and :class:`ComfortLimits`)
 CRITERIA = Table(default={}, fields={
@@ -183,20 +202,31 @@ class ScenarioDistribution:
     occupant_mass: tuple[float, float] = (55.0, 125.0)
     range_sigma: float = 0.01
     dropout: float = 0.0
+    clutter: float = 0.0
+    furniture: tuple[int, int] = (2, 6)
+    recess: float = 0.0
+    wide_opening: float = 0.0
+    rotate: float = 0.0
+    thick_walls: float = 0.0
+    second_door: float = 0.0
 
     def scenario(self, seed: int):
         """The :class:`twin.scenario.Scenario` of ``seed``."""
         import math
 
+        from wheelchair_twin.twin.clutter import Clutter
         from wheelchair_twin.twin.scenario import SensorNoise, random_scenario
 
+        clutter = Clutter(furniture=self.clutter, pieces=self.furniture, recess=self.recess,
+                          wide_opening=self.wide_opening, rotate=self.rotate,
+                          thick_walls=self.thick_walls, second_door=self.second_door)
         return random_scenario(
             seed, door_width=self.door_width, dispositions=self.dispositions,
             start_distance=self.start_distance,
             heading_offset=math.radians(self.heading_offset_deg),
             person_probability=self.person_probability,
             noise=SensorNoise(range_sigma=self.range_sigma, dropout=self.dropout),
-            occupant_mass=self.occupant_mass)
+            occupant_mass=self.occupant_mass, clutter=clutter if clutter.any else None)
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,14 @@
 """The run drawn from above, as the paper's Fig. 5–7 (matplotlib, Agg backend).
 
-True walls (grey), the SLAM's map in the world frame — walls from the secondary map of
-segment endpoints, corners, the doorway with its 2-σ covariance ellipse — the planned
-nodes and spline of every plan (the last one bold), the estimated and the true path of
-the axle centre, and the person's track. The SLAM's global frame is placed in the world
-with the true pose at the instant the door was first detected (as the frames are
-defined, paper §II-D); nothing here feeds back into the run.
+The room (grey): every static obstacle of the compiled model — walls, furniture, of a
+generated room or a user's file, of any shape — as the laser's plane cuts it
+(``RunResult.walls``, from ``twin.outlines``), with the jambs of the doorway the run was
+judged on; the SLAM's map in the world frame — walls from the secondary map of segment
+endpoints, corners, the doorway with its 2-σ covariance ellipse — the planned nodes and
+spline of every plan (the last one bold), the estimated and the true path of the axle
+centre, and the person's track. The SLAM's global frame is placed in the world with the
+true pose at the instant the door was first detected (as the frames are defined, paper
+§II-D); nothing here feeds back into the run.
 """
 
 from __future__ import annotations
@@ -88,8 +91,9 @@ def plot_run(result, path: str | Path) -> Path:
         ax.plot(people[:, 0], people[:, 1], ":", color="tab:orange", lw=2,
                 label="person", zorder=4)
     sc = result.scenario
-    if sc.door is not None:
-        j = sc.door.jambs
+    door = getattr(result, "door", None) or sc.door  # the doorway the run was judged on
+    if door is not None:
+        j = door.jambs
         ax.plot(j[:, 0], j[:, 1], "|", color="tab:purple", ms=14, mew=2, zorder=7)
     m = result.metrics
     ax.set_title(f"{sc.name}: {m.result}, collision {m.collision}, "
