@@ -6,19 +6,26 @@ The room is the 2-D outlines of its static obstacles where the laser's plane cut
 went through* is a gap between two of them, A and B, such that
 
 * the gap ``ab`` (the closest points of A and B) is between the chair's width and
-  :data:`MAX_WIDTH` wide, and the path of the axle centre crosses the segment ``ab``;
+  :data:`MAX_WIDTH` wide, nothing else stands in it, and the path of the axle centre
+  crosses the segment ``ab``;
 * it is an opening in a wall, not a corridor: along the crossing direction ``n`` (normal
   to ``ab``) A and B face each other over a depth — the overlap of their extents along
   ``n``, the wall's thickness — of more than 0 and at most :data:`MAX_DEPTH`;
 * it separates: with the opening closed (the quadrilateral between A and B over that
   depth), the chair's start and its end position are no longer connected through the
-  free space of the room (flood fill on a :data:`CELL` grid over the outlines' bounds).
+  free space of the room (flood fill on a :data:`CELL` grid over the outlines' bounds
+  and :data:`MARGIN` around them).
 
-Of the doorways the path went through, the last one counts; gaps crossed within
-:data:`SAME_DOOR` s of it are the same opening (a thick wall with a stepped reveal is
-several pairs of boxes): the narrowest gives the doorway's jambs and width, the union of
-their depths the wall's thickness. The result is a :class:`twin.scenario.Door` on the near
-face of that wall, its normal the direction the chair crossed, so that
+* it leads somewhere: :data:`CLEAR` beyond each face of its wall the free width across it
+  exceeds the gap's width + :data:`REVEAL` (a room or a corridor; the space between a
+  cabinet and a side wall in front of a door opens onto that door's wall, not a room).
+
+Of the doorways the path went through, the narrowest counts (the bottleneck between
+the start and the end; of equal ones the last). Its wall reaches along ``n`` from the gap
+as far as the free width across the opening stays within the gap's width + 2
+:data:`REVEAL` (a thick wall with a stepped reveal is several pairs of boxes), and the
+doorway's jambs are the gap's ends moved to the near face of that wall. The result is a
+:class:`twin.scenario.Door` there, its normal the direction the chair crossed, so that
 :func:`pipeline.evaluation.metrics.compute` judges it like a declared one.
 """
 
@@ -32,10 +39,12 @@ from scipy import ndimage
 
 from wheelchair_twin.twin.scenario import Door
 
-MAX_WIDTH = 5.0  # m: the widest doorway a scenario file may declare
+MAX_WIDTH = 2.0  # m: the widest gap taken for a doorway (wider: declare it in [door])
 MAX_DEPTH = 1.0  # m: the thickest wall a scenario file may declare
+REVEAL = 0.15  # m: within its wall, an opening may be this much wider on each side
 CELL = 0.05  # m
-SAME_DOOR = 2.0  # s
+MARGIN = 2.5  # m of free space around the room (the outside is one open region)
+CLEAR = 0.3  # m beyond each face of an opening where the space must open up
 
 
 @dataclass(frozen=True)
@@ -56,35 +65,91 @@ class Gap:
         return float(np.hypot(*(self.b - self.a)))
 
 
-def doorway_crossed(outlines: dict[str, np.ndarray], path: np.ndarray, chair_width: float,
-                    dt: float = 0.1) -> Door | None:
-    """The doorway the path (axle centre, (k, 2) world, one row per ``dt``) went through
-    last (module doc), or None."""
+def doorway_crossed(outlines: dict[str, np.ndarray], path: np.ndarray,
+                    chair_width: float) -> Door | None:
+    """The doorway the path (axle centre, (k, 2) world) went through (module doc), or
+    None."""
     path = np.asarray(path, float)
     if len(path) < 2 or len(outlines) < 2:
         return None
+    polys = [np.asarray(p, float) for p in outlines.values()]
     crossed: list[tuple[int, Gap]] = []
-    grid = _Grid(list(outlines.values()), path)
+    grid = _Grid(polys, path)
     for gap in candidate_gaps(outlines, chair_width):
         k = _crossing(path, gap.a, gap.b)
         if k is None:
             continue
         if (path[0] - gap.a) @ gap.n > 0:  # orient n along the crossing
             gap = Gap(gap.a, gap.b, -gap.n, -gap.hi, -gap.lo, gap.names)
-        if grid.separates(gap, path[0], path[-1]):
+        if grid.open_between(gap.a, gap.b) and grid.separates(gap, path[0], path[-1]):
             crossed.append((k, gap))
     if not crossed:
         return None
-    last = max(k for k, _ in crossed)
-    same = [g for k, g in crossed if k >= last - SAME_DOOR / dt]
-    best = min(same, key=lambda g: g.width)
+    edges = [(p, np.roll(p, -1, axis=0) - p) for p in polys]
+    doors = []
+    for k, gap in crossed:
+        lo, hi = _opening_depth(gap, polys)
+        if _opens_up(gap, lo - CLEAR, edges) and _opens_up(gap, hi + CLEAR, edges):
+            doors.append((k, gap, lo, hi))
+    if not doors:
+        return None
+    _, best, lo, hi = min(doors, key=lambda d: (d[1].width, -d[0]))
     n = best.n
-    lo = min(float((g.a - best.a) @ n) + g.lo for g in same)
-    hi = max(float((g.a - best.a) @ n) + g.hi for g in same)
     a, b = best.a + lo * n, best.b + lo * n
     left = np.array([-n[1], n[0]])
     jambs = np.array([a, b]) if (a - b) @ left > 0 else np.array([b, a])
     return Door(jambs, n.copy(), hi - lo, "found")
+
+
+def _opening_depth(gap: Gap, polys: list[np.ndarray]) -> tuple[float, float]:
+    """How far the opening of ``gap`` reaches along its normal either way (from its
+    line): as long as the free width across it, along the wall, is at most its width +
+    2 :data:`REVEAL` (within the wall; beyond it the room opens up)."""
+    u = (gap.b - gap.a) / gap.width
+    mid = (gap.a + gap.b) / 2
+    limit = gap.width + 2 * REVEAL
+    edges = [(p, np.roll(p, -1, axis=0) - p) for p in polys]
+
+    def inside(s: float) -> bool:
+        q = mid + s * gap.n
+        return _ray(q, u, edges) + _ray(q, -u, edges) <= limit
+
+    out = []
+    for sign in (-1.0, 1.0):
+        step, s = 0.01, 0.0
+        while abs(s) < MAX_DEPTH and inside(s + sign * step):
+            s += sign * step
+        a, b = s, s + sign * step  # inside at a, not at b: the face is between them
+        for _ in range(40):
+            m = (a + b) / 2
+            a, b = (m, b) if inside(m) else (a, m)
+        out.append(a)
+    return out[0], out[1]
+
+
+def _opens_up(gap: Gap, s: float, edges) -> bool:
+    """Is the free width across the gap's line, ``s`` m along its normal, more than the
+    gap's width + :data:`REVEAL` (a room or a corridor, not the inside of a wall; a door
+    flush with a corner and furniture 0.3 m from its other jamb still opens up)?"""
+    u = (gap.b - gap.a) / gap.width
+    q = (gap.a + gap.b) / 2 + s * gap.n
+    return _ray(q, u, edges) + _ray(q, -u, edges) > gap.width + REVEAL
+
+
+def _ray(q: np.ndarray, d: np.ndarray, edges) -> float:
+    """Distance from q along the unit direction d to the first polygon edge (inf if
+    none)."""
+    best = math.inf
+    for p, e in edges:
+        w = p - q
+        den = d[0] * e[:, 1] - d[1] * e[:, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
+            s = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
+        ok = (np.abs(den) > 1e-15) & (t >= 0.0) & (s >= 0.0) & (s <= 1.0)
+        if ok.any():
+            best = min(best, float(t[ok].min()))
+    return best
 
 
 def candidate_gaps(outlines: dict[str, np.ndarray], chair_width: float) -> list[Gap]:
@@ -155,12 +220,13 @@ class _Grid:
 
     def __init__(self, polys: list[np.ndarray], path: np.ndarray) -> None:
         pts = np.vstack([*polys, path])
-        self.origin = pts.min(axis=0) - CELL
-        size = np.ceil((pts.max(axis=0) + CELL - self.origin) / CELL).astype(int) + 1
+        self.origin = pts.min(axis=0) - MARGIN
+        size = np.ceil((pts.max(axis=0) + MARGIN - self.origin) / CELL).astype(int) + 1
         xs = self.origin[0] + CELL * np.arange(size[0])
         ys = self.origin[1] + CELL * np.arange(size[1])
         self.centres = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)
         self.blocked = np.zeros(tuple(size), bool)
+        self._labels: np.ndarray | None = None  # of the free space, computed once
         for p in polys:
             self.blocked |= self._inside(p)
 
@@ -198,18 +264,30 @@ class _Grid:
                         best = (d, (x, y))
         return best[1] if best else None
 
+    def open_between(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Is the segment a–b free of obstacles, but for a cell at each end (a gap is
+        not one when the segment between its sides runs through something else)?"""
+        n = max(2, int(np.ceil(np.hypot(*(b - a)) / (CELL / 2))))
+        t = np.linspace(0.0, 1.0, n + 1)
+        pts = a + t[:, None] * (b - a)
+        keep = (np.hypot(*(pts - a).T) > 1.5 * CELL) & (np.hypot(*(pts - b).T) > 1.5 * CELL)
+        idx = np.floor((pts[keep] - self.origin) / CELL + 0.5).astype(int)
+        return not self.blocked[idx[:, 0], idx[:, 1]].any()
+
     def separates(self, gap: Gap, start: np.ndarray, end: np.ndarray) -> bool:
-        """Closing the gap leaves start and end in different parts of the free space, and
-        they are connected while it is open."""
+        """Closing the gap leaves start and end in different parts of the free space,
+        they are connected while it is open, and neither is in the closed gap itself."""
+        s, e = self._cell(start, self.blocked), self._cell(end, self.blocked)
+        if s is None or e is None:
+            return False
+        if self._labels is None:
+            self._labels = ndimage.label(~self.blocked)[0]
+        if self._labels[s] != self._labels[e]:
+            return False
         quad = np.array([gap.a + gap.lo * gap.n, gap.b + gap.lo * gap.n,
                          gap.b + gap.hi * gap.n, gap.a + gap.hi * gap.n])
         closed = self.blocked | self._inside(quad)
-        for grid in (self.blocked, closed):
-            s, e = self._cell(start, grid), self._cell(end, grid)
-            if s is None or e is None:
-                return False
-            labels, _ = ndimage.label(~grid)
-            together = labels[s] == labels[e]
-            if grid is self.blocked and not together:
-                return False
-        return not together
+        if closed[s] or closed[e]:
+            return False
+        labels = ndimage.label(~closed)[0]
+        return bool(labels[s] != labels[e])
