@@ -28,7 +28,7 @@ LAYERS = [
     ["pipeline.kernels", "pipeline.geometry"],
     ["pipeline.perception"],
     ["pipeline.slam", "pipeline.planning", "pipeline.control"],
-    ["pipeline.evaluation.metrics", "pipeline.evaluation.comfort",
+    ["pipeline.evaluation.metrics", "pipeline.evaluation.passage", "pipeline.evaluation.comfort",
      "pipeline.evaluation.consistency", "pipeline.beliefs"],
     ["pipeline.loop", "pipeline.policy"],
     ["pipeline.warmup", "pipeline.evaluation"],

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wheelchair_twin.pipeline.evaluation.metrics import Metrics, Sample, compute
+from wheelchair_twin.pipeline.evaluation.metrics import Metrics, Sample, compute, judged_door
 from wheelchair_twin.pipeline.loop import DT, DoorCrossing, LoopConfig, Snapshot
 from wheelchair_twin.pipeline.policy import DoorCrossingPolicy, Policy, ScenarioInfo
 from wheelchair_twin.twin.observation import Observation
@@ -33,8 +33,9 @@ class RunResult:
     pipeline: DoorCrossing | None  # the paper's pipeline (None for another policy)
     frame: np.ndarray | None  # true axle pose at door detection (the SLAM frame)
     scenario: object
-    walls: list[np.ndarray]  # true obstacle outlines (world), for plots
+    walls: list[np.ndarray]  # true obstacle outlines (world) at the laser's height
     policy: object = None  # the policy that drove
+    door: object = None  # the true doorway the run was judged against (twin.scenario.Door)
 
 
 class Episode:
@@ -127,10 +128,21 @@ class Episode:
         """Hold the command for one control period; the next observation."""
         return self.twin.step(u_ref, w_ref)
 
-    def judge(self, result: str, theta_hat=()) -> Metrics:
-        """The metrics of the periods recorded so far (from the truth)."""
-        return compute(self.samples, self.scenario.door, self.twin.chair, result=result,
-                       theta_hat=np.asarray(theta_hat, float), frame=self.frame, dt=DT)
+    def judged_door(self):
+        """The true doorway the periods recorded are judged against: the scenario's, or in
+        a room that declares none the one the path went through
+        (:func:`~wheelchair_twin.pipeline.evaluation.metrics.judged_door`)."""
+        return judged_door(self.samples, self.scenario.doorways(),
+                           self.twin.obstacle_sections(), self.twin.chair)
+
+    def judge(self, result: str, theta_hat=(), estimate=None, door=None) -> Metrics:
+        """The metrics of the periods recorded so far (from the truth); ``estimate``: the
+        policy's doorway (middle in the world, width), ``door``: the judged doorway
+        (default :meth:`judged_door`)."""
+        door = self.judged_door() if door is None else door
+        return compute(self.samples, door, self.twin.chair, result=result,
+                       theta_hat=np.asarray(theta_hat, float), frame=self.frame, dt=DT,
+                       estimate=estimate)
 
 
 def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None = None,
@@ -178,8 +190,12 @@ def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None
     result = getattr(pol, "result", None) or ("done" if done_at is not None else "timeout")
     if result == "running":
         result = "timeout"
-    metrics = ep.judge(result, getattr(pol, "theta_hat", ()))
+    pipe = getattr(pol, "pipeline", None)
+    estimate = (np.asarray(pipe.localizer.door, float), pipe.door_width) \
+        if pipe is not None and pipe.started and pipe.door_width is not None else None
+    door = ep.judged_door()
+    metrics = ep.judge(result, getattr(pol, "theta_hat", ()), estimate=estimate, door=door)
     if progress is not None:
         progress(1.0)
-    return RunResult(metrics, ep.samples, ep.snapshots, getattr(pol, "pipeline", None),
-                     ep.frame, scenario, tw.obstacle_outlines(), pol)
+    return RunResult(metrics, ep.samples, ep.snapshots, pipe, ep.frame, scenario,
+                     list(tw.obstacle_sections().values()), pol, door)
