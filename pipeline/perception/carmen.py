@@ -32,6 +32,11 @@ REAL_PARAMS = FeatureParams(
 )
 
 
+#: the fields of a FLASER line after its ranges
+TRAILER = ("x", "y", "theta", "odom_x", "odom_y", "odom_theta", "ipc_timestamp", "hostname",
+           "logger_timestamp")
+
+
 def _open(path: Path):
     if path.suffix == ".gz":
         return gzip.open(path, "rt", encoding="ascii", errors="replace")
@@ -64,6 +69,15 @@ def iter_log(path: str | Path, no_return: float = 79.9) -> Iterator[tuple[Scan, 
             tok = line.split()
             try:
                 n = int(tok[1])
+                if n < 1:
+                    raise ValueError(f"a scan of {n} beams")
+                if len(tok) != n + 2 + len(TRAILER):
+                    raise InputError(
+                        path, f"line {lineno}",
+                        f"FLASER declares {n} ranges, so the line should have "
+                        f"{n + 2 + len(TRAILER)}"
+                        f" fields (FLASER, the count, {n} ranges, {' '.join(TRAILER)}), "
+                        f"it has {len(tok)}")
                 r = np.array(tok[2 : 2 + n], dtype=float)
                 pose = np.array(tok[2 + n : 5 + n], dtype=float)
                 t = float(tok[2 + n + 6])
@@ -71,8 +85,6 @@ def iter_log(path: str | Path, no_return: float = 79.9) -> Iterator[tuple[Scan, 
                 raise InputError(
                     path, f"line {lineno}", f"malformed FLASER message: {exc}"
                 ) from exc
-            if r.size != n:
-                raise InputError(path, f"line {lineno}", f"expected {n} ranges, got {r.size}")
             r[r >= no_return] = np.inf
             r[r <= 0.0] = np.nan
             ang = cache.get(n)

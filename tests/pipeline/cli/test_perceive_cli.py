@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from wheelchair_twin.pipeline.bench.raycast2d import box, true_ranges
 from wheelchair_twin.pipeline.cli.main import main
@@ -54,6 +55,22 @@ def test_perceive_bad_log_names_file_and_line(tmp_path, capsys):
     assert main(["perceive", str(log), "--json", str(out)]) == 2
     err = capsys.readouterr().err
     assert str(log) in err and "line 1" in err and not out.exists()
+
+
+@pytest.mark.parametrize("ranges", [180, 182], ids=["fewer", "more"])
+def test_perceive_refuses_a_line_whose_range_count_disagrees(tmp_path, capsys, ranges):
+    """A hand-written log: the first line is good, the second declares 181 ranges but has
+    180 or 182 (read by count alone, the pose and stamp would be ranges or the reverse)."""
+    tail = " 0 0 0 0 0 0 {t} host 0.0\n"
+    good = "FLASER 181 " + " ".join(["2.0"] * 181) + tail.format(t=0.0)
+    bad = "FLASER 181 " + " ".join(["2.0"] * ranges) + tail.format(t=0.2)
+    log = tmp_path / "count.log"
+    log.write_text(good + bad)
+    out = tmp_path / "p.json"
+    assert main(["perceive", str(log), "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(log) in err and "line 2" in err and "declares 181 ranges" in err
+    assert not out.exists()
 
 
 def test_perceive_missing_and_empty_logs(tmp_path, capsys):
