@@ -103,8 +103,10 @@ def _run(argv: Sequence[str] | None) -> int:
     from wheelchair_twin.twin.errors import InputError
     from wheelchair_twin.twin.progress import set_quiet
 
-    parser = build_parser()
     try:
+        # inside the try: a signal while the subcommands import (numba, mujoco) can surface
+        # as the ImportError of a C extension's initialisation
+        parser = build_parser()
         try:
             args = parser.parse_args(argv)
         except SystemExit as exc:  # --help, --version
