@@ -36,18 +36,34 @@ a goal ``GOAL_BEYOND`` m beyond the doorway's midpoint (m), ``−STEP_COST`` a s
 ``+CROSSED_BONUS`` on crossing and ``−COLLISION_COST`` on a contact; pass ``reward=`` (a
 function of the previous and the new :class:`Sample` and the scenario) for your own.
 
+The pieces it shares with the dm_control environment
+(:mod:`pipeline.dm_control_env`) — the stepping, the end and the reward of a period, the
+observation arrays, the bounds — are :mod:`pipeline.env_common`'s.
+
 Without gymnasium the module imports, and :class:`DoorCrossingEnv` raises an
 ``ImportError`` that names the extra to install.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
-from wheelchair_twin.pipeline.evaluation.metrics import Sample, compute
-from wheelchair_twin.pipeline.evaluation.run import Episode
+from wheelchair_twin.pipeline.env_common import (  # noqa: F401  (re-exported)
+    COLLISION_COST,
+    CROSSED_BONUS,
+    GOAL_BEYOND,
+    STEP_COST,
+    T_OBS,
+    U_MAX,
+    V_OBS,
+    W_MAX,
+    W_OBS,
+    RewardFn,
+    Rollout,
+    clip_action,
+    observation_arrays,
+    progress_reward,
+)
 
 try:
     import gymnasium as gym
@@ -56,26 +72,9 @@ except ImportError:  # the optional extra is not installed: degrade clearly
     gym = None
     spaces = None
 
-#: largest |u_ref| (m/s) and |ω_ref| (rad/s) of the action space
-U_MAX, W_MAX = 2.0, 3.0
-#: bounds of the measured (u, ω) (m/s, rad/s: far beyond a wheelchair) and of the time (s)
-V_OBS, W_OBS, T_OBS = 10.0, 20.0, 3600.0
-GOAL_BEYOND = 1.0  # m past the doorway's midpoint, along its normal
-STEP_COST = 0.01
-CROSSED_BONUS = 10.0
-COLLISION_COST = 10.0
 INSTALL_HINT = "DoorCrossingEnv needs gymnasium: pip install 'wheelchair-twin[gym]'"
 
 _Base = gym.Env if gym is not None else object
-
-
-def progress_reward(before: Sample, after: Sample, scenario) -> float:
-    """The default reward's shaping term: metres that h came nearer the goal."""
-    door = scenario.door
-    if door is None:
-        return 0.0
-    goal = np.asarray(door.midpoint, float) + GOAL_BEYOND * np.asarray(door.normal, float)
-    return float(np.hypot(*(before.h - goal)) - np.hypot(*(after.h - goal)))
 
 
 class DoorCrossingEnv(_Base):
@@ -90,25 +89,12 @@ class DoorCrossingEnv(_Base):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, scenario="door-middle", *,
-                 reward: Callable[[Sample, Sample, object], float] | None = None) -> None:
+    def __init__(self, scenario="door-middle", *, reward: RewardFn | None = None) -> None:
         if gym is None:
             raise ImportError(INSTALL_HINT)
-        from wheelchair_twin.twin.scenario import Scenario, load
-
-        if isinstance(scenario, Scenario):
-            self._make = lambda seed: scenario
-        elif callable(scenario):
-            self._make = scenario
-        else:
-            fixed = load(str(scenario))
-            self._make = lambda seed: fixed
-        self._reward = reward or progress_reward
-        self._episode: Episode | None = None
-        self._scenario = self._make(0)
-        n = self._scenario.noise
-        self._max_range = float(n.max_range)
-        beams = int(n.beams)
+        self._rollout = Rollout(scenario, reward=reward)
+        self._max_range = self._rollout.max_range
+        beams = self._rollout.beams
         self.action_space = spaces.Box(np.array([-U_MAX, -W_MAX], np.float32),
                                        np.array([U_MAX, W_MAX], np.float32), dtype=np.float32)
         big = np.iinfo(np.int64)
@@ -125,62 +111,34 @@ class DoorCrossingEnv(_Base):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         twin_seed = int(self.np_random.integers(0, 2**63 - 1))
-        scenario = self._make(twin_seed)
-        if (self._episode is None or scenario is not self._episode.scenario
-                or scenario.noise != self._scenario.noise):
-            self._episode = Episode(scenario, seed=twin_seed)
-        self._scenario = scenario
-        self._obs = self._episode.reset(None, seed=twin_seed)
-        self._before = self._episode.probe()
-        return self._observation(self._obs), self._info()
+        obs = self._rollout.reset(twin_seed)
+        return observation_arrays(obs, self._max_range), self._info()
 
     def step(self, action):
-        if self._episode is None:
+        if self._rollout.episode is None:
             raise RuntimeError("call reset() before step()")
-        u, w = np.clip(np.asarray(action, float).reshape(2), self.action_space.low,
-                       self.action_space.high).tolist()
-        ep = self._episode
-        ep.record(self._obs, u, w)
-        self._obs = ep.step(u, w)
-        after = ep.probe()
-        m = compute([after], self._scenario.door, ep.twin.chair, result="running",
-                    theta_hat=np.zeros(0), frame=None)
-        collided = bool(after.contacts) or any(s.contacts for s in ep.samples)
-        crossed = m.crossed and not collided
-        terminated = crossed or collided
-        truncated = not terminated and ep.twin.time >= self._scenario.time_limit - 1e-9
-        reward = self._reward(self._before, after, self._scenario) - STEP_COST
-        reward += CROSSED_BONUS if crossed else 0.0
-        reward -= COLLISION_COST if collided else 0.0
-        self._before = after
+        period = self._rollout.step(*clip_action(action))
         info = self._info()
-        if terminated or truncated:
-            ep.samples.append(after)  # the final state, judged like run_scenario's last
-            result = "crossed" if crossed else "collision" if collided else "timeout"
-            info["metrics"] = ep.judge(result).to_dict()
-        return self._observation(self._obs), float(reward), terminated, truncated, info
+        if period.metrics is not None:
+            info["metrics"] = period.metrics
+        return (observation_arrays(period.observation, self._max_range), period.reward,
+                period.terminated, period.truncated, info)
 
     # ------------------------------------------------------------------ helpers
     @property
     def observation(self):
         """The twin's :class:`twin.observation.Observation` of the last step (no truth)."""
-        return self._obs
+        return self._rollout.observation
 
     @property
     def scenario_info(self):
         """What a :class:`pipeline.policy.Policy` is told at its ``reset``."""
-        return self._episode.info
+        return self._rollout.scenario_info
+
+    @property
+    def _episode(self):
+        """The :class:`pipeline.evaluation.run.Episode` being stepped (for tests)."""
+        return self._rollout.episode
 
     def _info(self) -> dict:
-        return {"t": float(self._obs.t)}
-
-    def _observation(self, obs) -> dict:
-        scan, enc = obs.scan, obs.encoders
-        fast = np.array([V_OBS, W_OBS], np.float32)
-        r = np.asarray(scan.ranges, float)
-        hit = np.isfinite(r)
-        ranges = np.where(hit, np.clip(r, 0.0, self._max_range), self._max_range)
-        return {"ranges": ranges.astype(np.float32), "returns": hit.astype(np.int8),
-                "velocity": np.clip(np.array([enc.u, enc.w], np.float32), -fast, fast),
-                "ticks": np.asarray(enc.ticks, np.int64).copy(),
-                "time": np.array([obs.t], np.float32)}
+        return {"t": float(self._rollout.observation.t)}

@@ -32,7 +32,8 @@ LAYERS = [
      "pipeline.evaluation.consistency", "pipeline.beliefs"],
     ["pipeline.loop", "pipeline.policy"],
     ["pipeline.warmup", "pipeline.evaluation"],
-    ["pipeline.sweeps", "pipeline.view", "pipeline.gym_env"],
+    ["pipeline.sweeps", "pipeline.view", "pipeline.env_common", "pipeline.gym_env",
+     "pipeline.dm_control_env"],
     ["pipeline.bench"],
     ["pipeline.cli"],
 ]
@@ -156,15 +157,47 @@ def test_the_kernel_decorator_imports_nothing_of_the_pipeline():
     assert GRAPH["pipeline.kernels"] == set()
 
 
+#: the one exception to "only twin/ imports mujoco or dm_control": the dm_control
+#: environment wraps the twin in dm_control's reinforcement-learning interface
+#: (``dm_control.rl``, an abstract Physics and Task, no MuJoCo of its own) — an interface, as
+#: gymnasium's is for gym_env; anything else of dm_control there (``dm_control.mujoco``,
+#: ``mjcf``) would be physics outside twin/ and still fails
+RL_INTERFACE = {"pipeline.dm_control_env": ("dm_control.rl",)}
+
+
+def _physics_imports(module: str, path: Path) -> list[str]:
+    """The mujoco / dm_control modules ``module`` imports beyond its allowance."""
+    allowed = RL_INTERFACE.get(module, ())
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            # `from dm_control import mujoco` is dm_control.mujoco
+            names = [f"{node.module}.{a.name}" for a in node.names]
+        else:
+            continue
+        found += [n for n in names if n.split(".")[0] in ("mujoco", "dm_control")
+                  and not any(n == a or n.startswith(a + ".") for a in allowed)]
+    return found
+
+
 def test_only_twin_imports_mujoco():
     for module, path in MODULES.items():
         if module.split(".")[0] == "twin":
             continue
-        tree = ast.parse(path.read_text(encoding="utf-8"))
-        for node in ast.walk(tree):
-            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
-                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
-            assert not any(n.split(".")[0] in ("mujoco", "dm_control") for n in names), module
+        assert _physics_imports(module, path) == [], module
+
+
+def test_the_dm_control_allowance_is_narrow(tmp_path):
+    ok, bad = tmp_path / "ok.py", tmp_path / "bad.py"
+    ok.write_text("from dm_control.rl import control\nimport dm_control.rl.control\n")
+    bad.write_text("from dm_control import mujoco\nfrom dm_control.mjcf import Physics\n"
+                   "import mujoco\n")
+    assert _physics_imports("pipeline.dm_control_env", ok) == []
+    assert _physics_imports("pipeline.dm_control_env", bad) == [
+        "dm_control.mujoco", "dm_control.mjcf.Physics", "mujoco"]
+    assert _physics_imports("pipeline.gym_env", ok) == ["dm_control.rl.control"] * 2
 
 
 def test_every_package_is_installed():

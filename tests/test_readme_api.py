@@ -21,7 +21,7 @@ def _section(title: str) -> str:
 def test_the_python_api_example_runs(tmp_path, monkeypatch):
     pytest.importorskip("gymnasium")  # the second block uses the `gym` extra
     blocks = re.findall(r"```python\n(.*?)```", _section("Python API"), re.S)
-    assert len(blocks) == 2
+    assert len(blocks) == 3
     monkeypatch.chdir(tmp_path)
     namespace: dict = {"__name__": "readme"}
     out = io.StringIO()
@@ -32,6 +32,7 @@ def test_the_python_api_example_runs(tmp_path, monkeypatch):
     assert lines[0].startswith("mine: crossed True, collision False")
     assert lines[1].startswith("paper: crossed True, collision False")
     assert lines[2] == "gym: True ['ranges', 'returns', 'ticks', 'time', 'velocity']"
+    assert lines[3] == "dm_control: True 0.0 ['ranges', 'returns', 'velocity', 'ticks', 'time']"
     from rosbags.highlevel import AnyReader
 
     with AnyReader([tmp_path / "door-middle.mcap"]) as reader:

@@ -40,8 +40,9 @@ class RunResult:
 
 class Episode:
     """One run of a scenario against the twin, period by period, for any policy: the
-    loop of :func:`run_scenario` and of the gymnasium environment
-    (:mod:`wheelchair_twin.pipeline.gym_env`).
+    loop of :func:`run_scenario` and of the gymnasium and dm_control environments
+    (:mod:`wheelchair_twin.pipeline.gym_env`, :mod:`wheelchair_twin.pipeline.dm_control_env`,
+    through :class:`wheelchair_twin.pipeline.env_common.Rollout`).
 
     :meth:`reset` starts it, :meth:`record` keeps what happened in a period (a metrics
     :class:`Sample` from the truth, the policy's snapshot, a log entry), :meth:`step`
