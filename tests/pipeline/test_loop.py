@@ -136,7 +136,8 @@ def test_same_seed_same_run():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("preset", ["door-left", "door-middle", "door-right", "door-person"])
+@pytest.mark.parametrize("preset", ["door-left", "door-middle", "door-right", "door-person",
+                                    "door-cluttered"])
 def test_presets_cross_for_20_seeds(preset):
     for seed in range(20):
         _check_crossed(run_scenario(load(preset), seed=seed).metrics)

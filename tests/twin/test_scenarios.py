@@ -13,7 +13,8 @@ from wheelchair_twin.twin.sim import Twin
 
 def test_presets_are_there_and_build():
     names = preset_names()
-    for expected in ("door-left", "door-middle", "door-right", "door-person", "open-room"):
+    for expected in ("door-left", "door-middle", "door-right", "door-person", "open-room",
+                     "door-cluttered"):
         assert expected in names
     for name in names:
         sc = load(name)
