@@ -79,16 +79,26 @@ def _warm() -> None:
 
 
 def test_sigterm_during_a_run_exits_143_and_leaves_nothing(tmp_path):
+    """SIGTERM at 40 % of the run's own duration on this machine (timed by one run to its
+    end first: a fixed instant became the run's end as the scene assembly got faster)."""
     _warm()
+    argv = ["run", "door-left", "--json", "m.json", "--plot", "p.png", "--log", "l.mcap"]
+    (tmp_path / "timing").mkdir()
+    t0 = time.monotonic()
+    whole = _start(argv, tmp_path / "timing", uuid.uuid4().hex)
+    assert whole.wait(timeout=300) == 0
+    duration = time.monotonic() - t0
+    folder = tmp_path / "run"
+    folder.mkdir()
     tag = uuid.uuid4().hex
-    proc = _start(["run", "door-left", "--json", "m.json", "--plot", "p.png",
-                   "--log", "l.mcap"], tmp_path, tag)
-    time.sleep(4.0)
+    proc = _start(argv, folder, tag)
+    time.sleep(0.4 * duration)  # the timing run may be the slower (cold caches)
+    assert proc.poll() is None, "the run ended before the signal"
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
     assert "Traceback" not in err and err.strip().splitlines()[-1] == "interrupted (SIGTERM)"
-    assert _files(tmp_path) == set()
+    assert _files(folder) == set()
     assert _no_survivors(tag) == []
 
 
@@ -137,26 +147,43 @@ def _perceive_log(folder: Path) -> None:
     (folder / "scan.log").write_text(_carmen(180, 2.0) * 1000)
 
 
-#: command, argv, how long it typically runs on the CI machine (s: the instants are drawn
-#: in [START, that]), what it may leave after a signal
-#: the first instant: before it the interpreter itself is starting, and our handlers are
+#: command, argv, what it may leave after a signal. The instants are drawn in [START, the
+#: command's own duration on this machine, measured by one run without a signal first]:
+#: commands get faster (the MjSpec scene assembly halved `run`), and machines differ.
+#: The first instant: before it the interpreter itself is starting, and our handlers are
 #: not installed yet (SIGTERM then kills silently, as for any program; SIGINT prints
 #: Python's own KeyboardInterrupt) — from the first line of ``pipeline.cli.main`` on, every
 #: instant is ours
 START = 0.4
 COMMANDS = [
     ("run", ["run", "door-left", "--json", "m.json", "--plot", "p.png", "--log", "l.csv"],
-     9.0, None),
+     None),
     ("run-record", ["run", "door-right", "--localization", "odometry", "--record", "r.html",
-                    "--json", "-"], 7.0, None),
+                    "--json", "-"], None),
     ("validate", ["validate", "g.toml", "--runs", "40", "--workers", "2", "--json", "v.json",
-                  "--report", "rep"], 14.0, "validate"),
-    ("view", ["view", "door-left", "--seconds", "8"], 7.0, None),
-    ("view-record", ["view", "door-middle", "--record", "s.html"], 2.0, None),
-    ("excite", ["excite", "--out", "e.mcap", "--duration", "120"], 7.0, None),
-    ("perceive", ["perceive", "scan.log", "--json", "p.json", "--plot", "pics"], 5.0, None),
-    ("scenarios", ["scenarios", "--json", "s.json"], 0.9, None),
+                  "--report", "rep"], "validate"),
+    ("view", ["view", "door-left", "--seconds", "8"], None),
+    ("view-record", ["view", "door-middle", "--record", "s.html"], None),
+    ("excite", ["excite", "--out", "e.mcap", "--duration", "600"], None),
+    ("perceive", ["perceive", "scan.log", "--json", "p.json", "--plot", "pics"], None),
+    ("scenarios", ["scenarios", "--json", "s.json"], None),
 ]
+
+
+def _setup(folder: Path) -> None:
+    folder.mkdir()
+    (folder / "g.toml").write_text(QUICK)
+    _perceive_log(folder)
+
+
+def _duration(argv: list[str], folder: Path) -> float:
+    """Wall time of one run of the command to its end (s)."""
+    _setup(folder)
+    t0 = time.monotonic()
+    proc = _start(argv, folder, uuid.uuid4().hex)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    return time.monotonic() - t0
 
 
 def _check_validate_outputs(folder: Path) -> None:
@@ -171,16 +198,15 @@ def _check_validate_outputs(folder: Path) -> None:
 @pytest.mark.slow
 def test_signals_at_random_instants_of_every_command(tmp_path):
     _warm()
+    spans = {name: _duration(argv, tmp_path / f"timing-{name}") for name, argv, _ in COMMANDS}
     rng = random.Random(20261214)
     sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
-    plan = [(cmd, rng.uniform(START, span), rng.choice(sigs))
-            for _ in range(10) for cmd in COMMANDS for span in [cmd[2]]]
+    plan = [(cmd, rng.uniform(START, max(START, 0.95 * spans[cmd[0]])), rng.choice(sigs))
+            for _ in range(10) for cmd in COMMANDS]
     hits = 0
-    for i, ((name, argv, _, promise), at, sig) in enumerate(plan):
+    for i, ((name, argv, promise), at, sig) in enumerate(plan):
         folder = tmp_path / f"{i:02d}-{name}"
-        folder.mkdir()
-        (folder / "g.toml").write_text(QUICK)
-        _perceive_log(folder)
+        _setup(folder)
         before = _files(folder)
         tag = uuid.uuid4().hex
         proc = _start(argv, folder, tag)
@@ -202,4 +228,5 @@ def test_signals_at_random_instants_of_every_command(tmp_path):
             _check_validate_outputs(folder)
         else:
             assert left == set(), f"{what}: {left}"
-    assert hits >= 50, f"only {hits} of {len(plan)} signals landed while a command ran"
+    assert hits >= 50, (f"only {hits} of {len(plan)} signals landed while a command ran "
+                        f"(durations {spans})")
