@@ -19,12 +19,19 @@ fixed frame and the scan's doorways in the chair frame:
    middle points, the covariance the inverse of the summed information) and counts a hit;
 4. a candidate not seen although *in view* — its middle point within ``view_range`` of the
    chair, inside the field of view, the chair on the room side of its door line — counts a
-   miss; ``forget_misses`` misses in a row, or more misses than hits, drop it;
-5. a candidate is **confirmed** once it has ``confirm_hits`` hits (and stays so until
-   dropped).
+   miss; ``forget_misses`` misses in a row, or more misses than hits, drop a candidate
+   that is not confirmed;
+5. a candidate is **confirmed** once it has ``confirm_hits`` hits, and then stays (with
+   ``keep_confirmed``): a doorway once confirmed is kept in the fixed frame like the
+   paper's global doorway (§II-D), so a doorway that a detector sees only now and then is
+   not dropped and confirmed again as a new one each time it comes back. (Nothing acts on
+   a confirmed doorway's later misses: the loop acts on the first confirmation.)
 
 A doorway that a single scan invents from furniture usually does not survive the next
 scans from a little further on or turned a little; a real doorway is re-detected in each.
+The invented doorways that do get confirmed are furniture that the detector takes for a door
+in scan after scan, from viewpoints that hardly change over the three scans; no tolerance
+here tells them apart (issue 14's cluttered-room benchmark, README).
 The pose's own error over the few scans a confirmation takes (dead reckoning drifts
 centimetres over a second) is covered by ``sigma_pose`` and the gate. No ground truth.
 """
@@ -55,6 +62,7 @@ class ConfirmParams:
             margin for jambs at its edge).
         sigma_pose: standard deviation added to each observation for the pose's error
             over a confirmation (m).
+        keep_confirmed: misses drop only candidates not yet confirmed.
     """
 
     gate: float = 0.25
@@ -65,6 +73,7 @@ class ConfirmParams:
     view_range: float = 7.0
     half_fov: float = math.radians(80.0)
     sigma_pose: float = 0.03
+    keep_confirmed: bool = True
 
 
 @dataclass
@@ -180,7 +189,8 @@ class DoorConfirmation:
                 c.misses += 1
                 c.missed += 1
         self.candidates = [c for c in self.candidates
-                           if c.misses < par.forget_misses and c.missed <= c.hits]
+                           if (c.confirmed and par.keep_confirmed) or
+                           (c.misses < par.forget_misses and c.missed <= c.hits)]
         return out
 
     def _in_view(self, c: Candidate, pose: np.ndarray) -> bool:

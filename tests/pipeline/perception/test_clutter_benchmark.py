@@ -136,7 +136,10 @@ def test_detector_on_cluttered_rooms(dropout):
 
 # Confirmed over sequences (tuning sequences 0-199, 6000 scans a level): doors fully
 # visible in at least 5 scans confirmed 96.3 / 98.1 / 96.7 %, one confirmed doorway that
-# matches no door in 429 / 429 / 375 scans.
+# matches no door in 545 / 500 / 545 scans (429 / 429 / 375 before confirmed doorways were
+# kept through misses). Every door missed there is one the detector finds in at most two
+# of its scans (mostly doors flush with a corner); held out (10 000-10 199): 98.0 / 96.2 /
+# 99.1 %, one in 600 / 667 / 545 scans.
 
 
 @pytest.mark.parametrize("dropout", DROPOUTS)
@@ -154,7 +157,7 @@ def test_confirmed_doorways_on_sequences(dropout):
     """200 sequences of 30 scans (seeds 10 000–10 199)."""
     s = sequence_benchmark(doorways, DoorConfirmation, range(10000, 10200), dropout)
     assert s.recall >= 0.94, (s.found, s.doors)
-    assert s.false_per_scan <= 1 / 300, (s.invented, s.scans)
+    assert s.false_per_scan <= 1 / 400, (s.invented, s.scans)
 
 
 def test_bench_rows():

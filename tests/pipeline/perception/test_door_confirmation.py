@@ -71,6 +71,22 @@ def test_a_doorway_seen_once_or_flickering_is_not_confirmed():
     assert len(conf.candidates) == 1 and conf.candidates[0].misses == 0
 
 
+@pytest.mark.parametrize("keep", [True, False])
+def test_a_confirmed_doorway_is_kept_through_misses(keep):
+    """Once confirmed, a doorway stays (one doorway, one identity) though the detector
+    then misses it in view; without ``keep_confirmed`` it is dropped and, seen again,
+    starts a new candidate that must be confirmed anew."""
+    conf = DoorConfirmation(ConfirmParams(keep_confirmed=keep))
+    poses = _poses(8)
+    for i, pose in enumerate(poses):
+        conf.update(0.1 * i, pose, [_doorway(pose)] if i < 3 or i == 7 else [])
+    if keep:
+        assert [c.ident for c in conf.confirmed] == [0] and conf.confirmed[0].hits == 4
+        assert len(conf.candidates) == 1
+    else:
+        assert conf.confirmed == [] and [c.ident for c in conf.candidates] == [1]
+
+
 def test_two_doorways_two_candidates_and_the_gate():
     other = np.array([[3.0, 5.0], [3.8, 5.0]])
     conf = DoorConfirmation()
