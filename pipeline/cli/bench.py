@@ -38,6 +38,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     import importlib
 
     from wheelchair_twin.pipeline.bench import SECTIONS
+    from wheelchair_twin.twin.atomic import unstaged
     from wheelchair_twin.twin.progress import Progress, quiet
 
     only = args.only or []
@@ -49,7 +50,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
             if not quiet():
                 print(f"running bench {name} …", file=sys.stderr)
             module = importlib.import_module(f"wheelchair_twin.pipeline.bench.{name}")
-            results.update(module.run())
+            with unstaged():  # the sections' scratch files (a recording, a bag) are read back
+                results.update(module.run())
         bar(1.0)
     width = max((len(k) for k in results), default=0)
     say = console(args)
