@@ -10,11 +10,10 @@ serializers (about half a second, once); a warm-up run pays it before the pairs.
 
 from __future__ import annotations
 
-import statistics
-import tempfile
 import time
 from pathlib import Path
 
+from wheelchair_twin.pipeline.bench.paired import paired
 from wheelchair_twin.pipeline.evaluation.run import run_scenario
 from wheelchair_twin.twin.logs import LogWriter
 from wheelchair_twin.twin.scenario import load
@@ -35,24 +34,8 @@ def _timed(sc, log: bool, out: Path) -> tuple[float, float, int]:
 
 def run(repeats: int = 3, scenario: str = "door-person") -> dict:
     """Paired plain/logged runs; returns the bench keys."""
-    sc = load(scenario)
-    ratios, plain, logged, mb30 = [], [], [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "run.mcap"
-        _timed(sc, True, out)  # warm up imports, the type store and the serializers
-        for k in range(repeats):
-            order = (False, True) if k % 2 == 0 else (True, False)
-            res = {log: _timed(sc, log, out) for log in order}
-            plain.append(res[False][0])
-            logged.append(res[True][0])
-            ratios.append(res[True][0] / res[False][0])
-            mb30.append(res[True][2] / 1e6 * 30.0 / max(res[True][1], 1e-9))
-    return {
-        "log_rtf_ratio": statistics.median(ratios),
-        "log_rtf": statistics.median(logged),
-        "log_plain_rtf": statistics.median(plain),
-        "log_mb_per_30s": statistics.median(mb30),
-    }
+    keys = paired(_timed, load(scenario), "run.mcap", repeats, "log")
+    return keys
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -9,11 +9,10 @@ of the page scaled to 30 s of simulated time.
 
 from __future__ import annotations
 
-import statistics
-import tempfile
 import time
 from pathlib import Path
 
+from wheelchair_twin.pipeline.bench.paired import paired
 from wheelchair_twin.pipeline.evaluation.run import run_scenario
 from wheelchair_twin.pipeline.view.recorder import Recorder
 from wheelchair_twin.twin.scenario import load
@@ -32,24 +31,9 @@ def _timed(sc, record: bool, out: Path) -> tuple[float, float, int]:
 
 def run(repeats: int = 3, scenario: str = "door-person") -> dict:
     """Paired plain/recorded runs; returns the bench keys."""
-    sc = load(scenario)
-    ratios, plain, recorded, mb30 = [], [], [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "run.html"
-        _timed(sc, False, out)  # warm up imports and caches
-        for k in range(repeats):
-            order = (False, True) if k % 2 == 0 else (True, False)
-            res = {rec: _timed(sc, rec, out) for rec in order}
-            plain.append(res[False][0])
-            recorded.append(res[True][0])
-            ratios.append(res[True][0] / res[False][0])
-            mb30.append(res[True][2] / 1e6 * 30.0 / max(res[True][1], 1e-9))
-    return {
-        "record_rtf_ratio": statistics.median(ratios),
-        "record_rtf": statistics.median(recorded),
-        "record_plain_rtf": statistics.median(plain),
-        "record_html_mb_per_30s": statistics.median(mb30),
-    }
+    keys = paired(_timed, load(scenario), "run.html", repeats, "record")
+    keys["record_html_mb_per_30s"] = keys.pop("record_mb_per_30s")
+    return keys
 
 
 if __name__ == "__main__":  # pragma: no cover
