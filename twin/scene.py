@@ -71,14 +71,15 @@ def build(scenario: Scenario) -> SceneModel:
     frame.quat = (np.cos(psi / 2), 0.0, 0.0, np.sin(psi / 2))
     frame.add("freejoint", name="root")
     people = []
-    if scenario.person is not None:
-        p0 = scenario.person.position(0.0)
-        body = root.worldbody.add("body", name="person", mocap=True, pos=(p0[0], p0[1], 0.0))
-        r = scenario.person.radius
-        body.add("geom", name="person", type="capsule", size=(r, 0.8), pos=(0, 0, 0.85 + r),
+    for i, person in enumerate(scenario.people):
+        name = "person" if i == 0 else f"person_{i}"  # the first keeps its old name
+        p0 = person.position(0.0)
+        body = root.worldbody.add("body", name=name, mocap=True, pos=(p0[0], p0[1], 0.0))
+        r = person.radius
+        body.add("geom", name=name, type="capsule", size=(r, 0.8), pos=(0, 0, 0.85 + r),
                  rgba=PERSON_RGBA, group=1, contype=3, conaffinity=3)
-        obstacles.append("person")
-        people.append("person")
+        obstacles.append(name)
+        people.append(name)
     return SceneModel(root, obstacles, people)
 
 

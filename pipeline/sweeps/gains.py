@@ -30,6 +30,8 @@ dispositions = ["left", "middle", "right"]
 start_distance = [2.0, 6.0]
 heading_offset_deg = 45.0
 person_probability = 0.33
+people = [0, 0]
+people_kinds = ["beside", "doorway", "across_room", "across_door", "toward"]
 occupant_mass = [55.0, 125.0]
 range_sigma = 0.01
 dropout = 0.0
@@ -57,7 +59,7 @@ from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
 from wheelchair_twin.pipeline.loop import LoopConfig
 from wheelchair_twin.pipeline.planning.trajectory import Limits
 from wheelchair_twin.twin.errors import InputError, read_toml
-from wheelchair_twin.twin.scenario import DISPOSITIONS, MIN_DOOR_WIDTH
+from wheelchair_twin.twin.scenario import DISPOSITIONS, MIN_DOOR_WIDTH, PERSON_KINDS
 from wheelchair_twin.twin.schema import (
     OCCUPANT_MASS,
     REQUIRED,
@@ -122,6 +124,12 @@ SCENARIOS = Table(default={}, fields={
                                  doc="start heading within ± this of the bearing to the door"),
     "person_probability": Number(lo=0.0, hi=1.0, default=0.33,
                                  doc="chance of a person crossing the doorway"),
+    "people": Span(item=Number(lo=0, hi=10, integer=True), default=(0, 0),
+                   doc="how many more people, uniform (twin.scenario.random_scenario)"),
+    "people_kinds": Choices(options=PERSON_KINDS, default=PERSON_KINDS,
+                            doc="what they do: stand beside the path, stand in the doorway "
+                            "a while, walk across the room or the doorway, walk towards "
+                            "the chair"),
     "occupant_mass": Span(item=OCCUPANT_MASS, default=(55.0, 125.0),
                           doc="occupant mass, uniform"),
     "range_sigma": Number(lo=0.0, hi=0.5, unit="m", default=0.01, doc="laser range noise σ"),
@@ -180,6 +188,8 @@ class ScenarioDistribution:
     start_distance: tuple[float, float] = (2.0, 6.0)
     heading_offset_deg: float = 45.0
     person_probability: float = 0.33
+    people: tuple[int, int] = (0, 0)
+    people_kinds: tuple[str, ...] = PERSON_KINDS
     occupant_mass: tuple[float, float] = (55.0, 125.0)
     range_sigma: float = 0.01
     dropout: float = 0.0
@@ -195,6 +205,7 @@ class ScenarioDistribution:
             start_distance=self.start_distance,
             heading_offset=math.radians(self.heading_offset_deg),
             person_probability=self.person_probability,
+            people=self.people, people_kinds=tuple(self.people_kinds),
             noise=SensorNoise(range_sigma=self.range_sigma, dropout=self.dropout),
             occupant_mass=self.occupant_mass)
 
