@@ -404,17 +404,18 @@ class DoorCrossing:
         traj = self.path.trajectory
         return self._trajectory_conflict(traj, t, traj.t0 + traj.duration - t).clear
 
-    def _path_obstructed(self, u: float, w: float) -> bool:
+    def _path_obstructed(self, u: float, w: float, people: bool = True) -> bool:
         """The look-ahead: would the footprint, moved along the measured (u, ω) for
         ``lookahead`` seconds (0.1 s steps) from the estimated pose, break a margin of
         the swept-footprint test (walls and jambs from the memory, people predicted)?
         Then brake: the trajectory was tested when planned and every period since, but the
-        chair is where it is, not where it was meant to be, and people move."""
+        chair is where it is, not where it was meant to be, and people move. Without
+        ``people`` only the static memory counts (backing off: what is behind)."""
         n = max(1, int(round(self.config.lookahead / DT)))
         poses = motion_poses(self.localizer.pose, np.full(n, u), np.full(n, w), DT)
-        t0 = self._known.t
-        return not first_conflict(poses, t0 + DT * np.arange(n + 1), self.body,
-                                  self._known).clear
+        known = self._known if people else replace(self._known, people=np.zeros((0, 6)))
+        return not first_conflict(poses, known.t + DT * np.arange(n + 1), self.body,
+                                  known).clear
 
     def _approaching(self) -> bool:
         """Is a tracked person within ``approach_range`` of the chair and coming closer
@@ -468,7 +469,7 @@ class DoorCrossing:
             if self._backed < cfg.backoff_distance and t - self._backoff_since < longest:
                 self._backed += abs(self._measured[0]) * DT
                 u = max(-cfg.backoff_speed, u_last - du)
-                if self._path_obstructed(min(u, -0.05), 0.0):
+                if self._path_obstructed(min(u, -0.05), 0.0, people=False):
                     # the memory says something is behind: the back-off ends here
                     self._backed = cfg.backoff_distance
                 else:

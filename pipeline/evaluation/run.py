@@ -80,7 +80,8 @@ def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None
         obs = tw.step(u_ref, w_ref)
     result = pipe.result if pipe.result != "running" else "timeout"
     metrics = compute(samples, scenario.door, tw.chair, result=result,
-                      theta_hat=pipe.controller.theta_hat, frame=frame, dt=DT)
+                      theta_hat=pipe.controller.theta_hat, frame=frame, dt=DT,
+                      person_radii=[p.radius for p in scenario.people])
     if progress is not None:
         progress(1.0)
     return RunResult(metrics, samples, snaps, pipe, frame, scenario, tw.obstacle_outlines())

@@ -114,12 +114,14 @@ class ObstacleMemory:
     def people(self, confirmed: bool = True) -> np.ndarray:
         """(n, 6) tracks as (x, y, vx, vy, radius, σ_v) at the latest scan's time: the
         radius grown by the position's 1-σ, σ_v the velocity's 1-σ (m/s); a track
-        slower than ``moving_speed`` stands (its velocity is the filter's noise)."""
+        slower than ``moving_speed`` stands (velocity and σ_v 0: what the filter has
+        is noise, and replanning every period answers a person who sets off)."""
         p = self.params
-        rows = [(t.x[0], t.x[1], *(t.x[2:] if t.speed > p.moving_speed else (0.0, 0.0)),
-                 t.radius + math.sqrt(max(t.P[0, 0], t.P[1, 1])),
-                 math.sqrt(max(t.P[2, 2], t.P[3, 3])))
+        rows = [(t.x[0], t.x[1], *((t.x[2], t.x[3], math.sqrt(max(t.P[2, 2], t.P[3, 3])))
+                                   if t.speed > p.moving_speed else (0.0, 0.0, 0.0)),
+                 t.radius + math.sqrt(max(t.P[0, 0], t.P[1, 1])))
                 for t in self.tracks if t.hits >= p.confirm or not confirmed]
+        rows = [(x, y, vx, vy, r, g) for x, y, vx, vy, g, r in rows]
         return np.array(rows, float).reshape(-1, 6)
 
     # ---------------------------------------------------------------- the update

@@ -43,6 +43,11 @@ peak_accel_mps2 = 1.5
 peak_jerk_mps3 = 5.0
 min_clearance_m = 0.02
 max_speed_near_door_mps = 0.6
+
+[clearance]              # margins of the swept-footprint test (pipeline.planning.footprint)
+person_m = 0.2
+wall_m = 0.05
+jamb_m = 0.02
 ```
 """
 
@@ -57,6 +62,7 @@ import numpy as np
 from wheelchair_twin.pipeline.control import Gains, _adaptation_scale
 from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
 from wheelchair_twin.pipeline.loop import LoopConfig
+from wheelchair_twin.pipeline.planning.footprint import Clearance
 from wheelchair_twin.pipeline.planning.trajectory import Limits
 from wheelchair_twin.twin.errors import InputError, read_toml
 from wheelchair_twin.twin.scenario import DISPOSITIONS, MIN_DOOR_WIDTH, PERSON_KINDS
@@ -151,12 +157,23 @@ CRITERIA = Table(default={}, fields={
     "max_speed_near_door_mps": Number(lo=0.0, hi=5.0, lo_open=True, unit="m/s", default=0.6,
                                       doc="speed of h within 1 m of the doorway"),
 })
+#: the ``[clearance]`` table: margins of the swept-footprint test
+#: (:class:`pipeline.planning.footprint.Clearance`), for every gain set
+CLEARANCE = Table(default={}, fields={
+    "person_m": Number(lo=0.0, hi=1.0, unit="m", default=0.2,
+                       doc="planned clearance of the whole chair from a person"),
+    "wall_m": Number(lo=0.0, hi=0.5, unit="m", default=0.05,
+                     doc="from walls and furniture, away from the doorway's jambs"),
+    "jamb_m": Number(lo=0.0, hi=0.2, unit="m", default=0.02,
+                     doc="from the doorway's jambs and the wall next to them"),
+})
 #: a gains file
 GAINS_FILE = Table(fields={
     "runs": Number(lo=1, hi=100_000, integer=True, default=100, doc="runs per gain set"),
     "gains": Named(table=GAIN_SET, default=REQUIRED, doc="the gain sets"),
     "scenarios": SCENARIOS,
     "criteria": CRITERIA,
+    "clearance": CLEARANCE,
 })
 GAIN_KEYS = set(GAIN_SET.fields)
 SCENARIO_KEYS = set(SCENARIOS.fields)
@@ -264,7 +281,10 @@ def load_gains(path: str | Path, field: str = "") -> GainsFile:
     src = Path(path)
     doc = read_toml(src, field)
     v = GAINS_FILE.check(doc, src)
-    sets = [gain_set(src, name, d) for name, d in doc["gains"].items()]
+    cl = v["clearance"]
+    margins = Clearance(person=cl["person_m"], wall=cl["wall_m"], jamb=cl["jamb_m"])
+    sets = [GainSet(s.name, dataclasses.replace(s.config, clearance=margins))
+            for s in (gain_set(src, name, d) for name, d in doc["gains"].items())]
     c = v["criteria"]
     comfort = ComfortLimits(**{k: c[k] for k in (f.name for f in
                                                   dataclasses.fields(ComfortLimits))})
