@@ -312,7 +312,7 @@ class DoorCrossing:
         cl = cfg.clearance
         known = Obstacles(self.memory.points(), people=self.memory.people(), t=t,
                           person_margin=cl.person, horizon=cl.horizon, growth=cl.growth)
-        known.static_margins(door, cl, self._door_radius)
+        known.static_margins(door, cl, self._door_radius, n)
         self._known = known
         self._walkers = [(a, b) for tr, (a, b) in self.memory.assigned
                          if tr.hits >= cfg.memory.confirm and tr.speed > WALKING]

@@ -24,8 +24,9 @@ neighbours is a *blob* (a person, or a pole: both get the person margin). A blob
 centre is the mean of its points pushed back by 0.6 of its radius (the visible arc of a
 cylinder). A cluster whose points lie within ``straight`` of one line is a piece of wall
 (a person's outline is an arc: 0.22 m across, its middle bulges 5–10 cm), and one at a
-jamb of the doorway (the loop gives their estimates) is the jamb. Each track is a constant-velocity Kalman filter (state x, y, vx, vy; white
-acceleration of density ``accel_sigma``²); blobs are given to the predicted tracks by
+jamb of the doorway (the loop gives their estimates) is the jamb. Each track is a
+constant-velocity Kalman filter (state x, y, vx, vy; white acceleration of density
+``accel_sigma``²); blobs are given to the predicted tracks by
 global nearest neighbour within ``gate``; a blob no track takes starts a tentative track,
 confirmed after ``confirm`` hits (a cluster cut by the edge of the fan starts none: the
 end of a wall seen sideways looks like one). A track no blob takes is *contradicted* if the laser
@@ -131,7 +132,6 @@ class ObstacleMemory:
         is taken within r of any (x, y, r) of ``exclude`` (the doorway's jambs: known
         features of the SLAM state)."""
         self.exclude = list(exclude)
-        p = self.params
         t = float(scan.t)
         dt = t - self.t if self.tracks else 0.0
         self.t = t
@@ -231,7 +231,8 @@ class ObstacleMemory:
         if n < 3 or not finite.any():
             return []
         rr = np.where(finite, r, np.inf)
-        jump = ~(finite[1:] & finite[:-1]) | (np.abs(np.diff(rr)) > p.blob_gap)
+        with np.errstate(invalid="ignore"):  # inf − inf: no return on both sides
+            jump = ~(finite[1:] & finite[:-1]) | (np.abs(np.diff(rr)) > p.blob_gap)
         starts = np.concatenate(([0], np.flatnonzero(jump) + 1))
         ends = np.concatenate((starts[1:] - 1, [n - 1]))
         out = []

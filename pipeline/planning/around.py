@@ -20,8 +20,9 @@ until one passes:
    points beside them (0.3 m before and 0.5 m after them along that line, on either
    side, 0.25 m or 0.5 m beyond the sum of their radius, the person margin and the
    chair's half width), then the straight approach through the doorway (as configured,
-   or a shorter 0.6 m one). h is holonomic (J(ψ) is invertible, paper eq. 1): from rest the spline may
-   leave in any direction, towards the via point; the swept-footprint test decides.
+   or a shorter 0.6 m one). h is holonomic (J(ψ) is invertible, paper eq. 1): from rest
+   the spline may leave in any direction, towards the via point; the swept-footprint
+   test decides.
 
 When none passes, the path is ``blocked`` with a reason that says whether a person or a
 wall is in the way; the loop then waits (paper: "a person temporarily blocking the

@@ -19,9 +19,10 @@ rectangle keeps its margin from
   scan's returns): ``wall`` metres, ``jamb`` near the doorway's jambs (the doorway is the
   narrowest passage of the run: a 0.62 m chair in a 0.8 m door has 9 cm each side);
 * every tracked person, predicted at the pose's time along its velocity (for at most
-  ``horizon`` seconds, then held), grown with the prediction's age (up to the horizon) by the
-  uncertainty of its velocity (its 1-σ, between ``growth`` and twice that: replanning
-  every period, not the prediction, answers a person who sets off): ``person`` metres from the person's estimated outline.
+  ``horizon`` seconds, then held), grown with the prediction's age (up to the horizon)
+  by the uncertainty of its velocity (its 1-σ, between ``growth`` and twice that:
+  replanning every period, not the prediction, answers a person who sets off):
+  ``person`` metres from the person's estimated outline.
 
 It returns the first pose that breaks a margin (or −1) and the least slack seen, so the
 loop knows where a path stops being free. The loop's look-ahead tests the braking
@@ -48,10 +49,10 @@ class Clearance:
     Attributes:
         person: from a person's outline (default 0.2 m).
         wall: from static obstacles away from the doorway (default 0.05 m).
-        jamb: from static obstacles within ``jamb_radius`` of the doorway's midpoint
-            (its jambs and the wall next to them).
-        jamb_radius: m around the doorway's midpoint where ``jamb`` applies; the loop
-            widens it to the detected doorway's half width + 0.25 m.
+        jamb: from static obstacles in the doorway's passage: within ``jamb_radius`` of
+            its axis and 1.2 m of its line (its jambs, a side wall it abuts).
+        jamb_radius: m from the doorway's axis where ``jamb`` applies; the loop widens
+            it to the detected doorway's half width + 0.25 m.
         horizon: s for which a person's velocity is extrapolated.
         growth: m/s by which a predicted person grows with the prediction's age, at
             least (a track's own rate is its velocity's 1-σ, up to twice this).
@@ -89,13 +90,22 @@ class Obstacles:
     growth: float = 0.05
 
     def static_margins(self, door: np.ndarray | None, clearance: Clearance,
-                       radius: float | None = None) -> None:
-        """Set ``margins``: ``jamb`` within ``radius`` of ``door``, ``wall`` elsewhere."""
+                       radius: float | None = None, normal: np.ndarray | None = None,
+                       depth: float = 1.2) -> None:
+        """Set ``margins``: ``jamb`` near the doorway, ``wall`` elsewhere. Near means
+        within ``radius`` of ``door``, or, given the door's ``normal``, within ``radius``
+        of the doorway's axis and ``depth`` of the door line: the passage the whole chair
+        is in while it crosses (a side wall the doorway abuts included)."""
         m = np.full(len(self.points), clearance.wall)
         if door is not None and len(self.points):
             r = clearance.jamb_radius if radius is None else radius
-            d2 = ((self.points - np.asarray(door, float)) ** 2).sum(axis=1)
-            m[d2 < r * r] = clearance.jamb
+            rel = self.points - np.asarray(door, float)
+            near = (rel ** 2).sum(axis=1) < r * r
+            if normal is not None:
+                n = np.asarray(normal, float)
+                along, across = rel @ n, rel @ np.array([-n[1], n[0]])
+                near |= (np.abs(along) < depth) & (np.abs(across) < r)
+            m[near] = clearance.jamb
         self.margins = m
 
 
