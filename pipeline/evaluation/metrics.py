@@ -55,6 +55,10 @@ class Metrics:
     slam_heading_error_at_door_deg: float
     nees_mean: float
     contacts: list[str]
+    doorway_xy: list[float] | None = None
+    doorway_width_m: float = math.nan
+    doorway_estimate_xy: list[float] | None = None
+    doorway_estimate_width_m: float = math.nan
     person_clearance_m: list[float] = field(default_factory=list)  # per person, closest
     min_person_clearance_m: float = math.inf  # the least of those (inf: no people)
     wait_s: float = 0.0  # time spent in the wait phase
@@ -74,6 +78,32 @@ def footprint_corners(axle: np.ndarray, rear: float, front: float, width: float)
     local = np.array([[-rear, -width / 2], [-rear, width / 2], [front, width / 2],
                       [front, -width / 2]])
     return np.array([x, y]) + local @ np.array([[c, s], [-s, c]])
+
+
+def judged_door(samples: list[Sample], doorways, outlines: dict[str, np.ndarray], chair):
+    """The true doorway a run is judged against: of the room's declared ``doorways``
+    (``Scenario.doorways()``) the one the chair's footprint ended beyond (else the one
+    nearest its end); in a room that declares none, the doorway its path went through as
+    the room's geometry (``outlines``, :mod:`pipeline.evaluation.passage`) shows; None
+    if there is none."""
+    if not samples:
+        return doorways[0] if doorways else None
+    if not doorways:
+        from wheelchair_twin.pipeline.evaluation.passage import doorway_crossed
+
+        path = np.array([s.axle[:2] for s in samples])
+        return doorway_crossed(outlines, path, chair.width)
+    if len(doorways) == 1:
+        return doorways[0]
+    rear, front = -chair.footprint[0], chair.footprint[1]
+    corners = footprint_corners(samples[-1].axle, rear, front, chair.width)
+    end = np.asarray(samples[-1].axle[:2])
+
+    def rank(d):
+        past = float(((corners - d.jambs[0]) @ d.normal).min())
+        return (past <= 0.0, float(np.hypot(*(end - d.midpoint))))
+
+    return min(doorways, key=rank)
 
 
 def footprint_gap(axle: np.ndarray, rear: float, front: float, width: float,
@@ -107,10 +137,12 @@ def closest_approaches(samples: list[Sample], chair, radii) -> list[tuple[int, f
 
 def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.ndarray,
             frame: np.ndarray | None, dt: float = 0.1, beyond_limit: float = 1.5,
-            person_radii=()) -> Metrics:
-    """Judge a run. ``door`` is the scenario's true door (metrics only), ``chair`` the
-    :class:`twin.sim.ChairGeometry`, ``frame`` the true axle pose at door detection,
-    ``person_radii`` the radii of the scenario's people."""
+            estimate: tuple[np.ndarray, float] | None = None, person_radii=()) -> Metrics:
+    """Judge a run. ``door`` is the true doorway it is judged against (:func:`judged_door`;
+    metrics only), ``chair`` the :class:`twin.sim.ChairGeometry`, ``frame`` the true axle
+    pose at door detection, ``estimate`` the pipeline's doorway (midpoint in its global
+    frame, width) that ``frame`` places in the world for the report, ``person_radii`` the
+    radii of the scenario's people."""
     t = np.array([s.t for s in samples])
     contacts = sorted({c for s in samples for c in s.contacts})
     clearance = min((s.clearance for s in samples), default=math.inf)
@@ -168,10 +200,24 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
         slam_error_at_door_m=err_at_door, slam_heading_error_at_door_deg=head_at_door,
         nees_mean=float(np.mean(nees_values)) if nees_values else math.nan,
         contacts=contacts,
+        doorway_xy=[float(v) for v in door.midpoint] if door is not None else None,
+        doorway_width_m=door.width if door is not None else math.nan,
+        doorway_estimate_xy=_in_world(frame, estimate[0]) if (
+            estimate is not None and frame is not None) else None,
+        doorway_estimate_width_m=float(estimate[1]) if estimate is not None else math.nan,
         person_clearance_m=[float(g) for g in near_people],
         min_person_clearance_m=float(min(near_people, default=math.inf)),
         wait_s=float(dt * sum(1 for s in samples if s.phase == "wait")),
     )
+
+
+def _in_world(frame: np.ndarray, point: np.ndarray) -> list[float]:
+    """A point of the SLAM's global frame in the world (the frame: the true axle pose at
+    the first detection)."""
+    x, y, psi = (float(v) for v in frame)
+    px, py = (float(v) for v in point)
+    c, s = math.cos(psi), math.sin(psi)
+    return [x + c * px - s * py, y + s * px + c * py]
 
 
 def _h(axle: np.ndarray, a: float) -> np.ndarray:

@@ -23,6 +23,10 @@ a_max = 1.0
 j_max = 2.0
 localization = "slam"    # pose source of the loop: "slam" or "odometry" (quicker sweeps)
 
+# [gains.mine]           # a set may run your own controller instead (README "Python API"):
+# policy = "my_policy.py:MyPolicy"   # module:Class or file.py:Class (relative to this
+#                                    # file); such a set has no other key
+
 [scenarios]              # the randomized scenario distribution (sweeps); defaults shown
 # (a range is [low, high] drawn uniformly, or one number; ScenarioDistribution)
 door_width = [0.8, 1.1]
@@ -35,6 +39,13 @@ people_kinds = ["beside", "doorway", "across_room", "across_door", "toward"]
 occupant_mass = [55.0, 125.0]
 range_sigma = 0.01
 dropout = 0.0
+clutter = 0.0            # chances of clutter (twin.clutter): furniture against the walls
+furniture = [2, 6]       #   and in the corners (this many pieces), a recess narrower than
+recess = 0.0             #   the chair, an alcove wider than a door, the room turned, thick
+wide_opening = 0.0       #   walls with a stepped reveal, a second doorway
+rotate = 0.0
+thick_walls = 0.0
+second_door = 0.0
 
 [criteria]               # pass criteria (pipeline.evaluation.comfort.ComfortLimits + success)
 success_rate = 0.98
@@ -78,6 +89,7 @@ from wheelchair_twin.twin.schema import (
     OneOf,
     Span,
     Table,
+    Text,
     Vector,
 )
 
@@ -117,7 +129,14 @@ GAIN_SET = Table(fields={
                     doc="planned jerk limit (default 2.0)"),
     "localization": Choice(options=("slam", "odometry"), default="slam",
                            doc="pose source of the loop"),
+    "policy": Text(max_len=1000, doc="run this controller instead of the paper's pipeline: "
+                   "module:Class or file.py:Class (relative to this file's folder); the set "
+                   "has no other key then"),
 })
+def _CHANCE(what: str) -> Number:  # noqa: N802 - reads as a field type
+    return Number(lo=0.0, hi=1.0, default=0.0, doc=f"chance of {what}")
+
+
 #: the ``[scenarios]`` table (the defaults of :class:`ScenarioDistribution`)
 SCENARIOS = Table(default={}, fields={
     "door_width": Span(item=Number(lo=MIN_DOOR_WIDTH, hi=4.0, unit="m"), default=(0.8, 1.1),
@@ -141,6 +160,14 @@ SCENARIOS = Table(default={}, fields={
     "range_sigma": Number(lo=0.0, hi=0.5, unit="m", default=0.01, doc="laser range noise σ"),
     "dropout": Number(lo=0.0, hi=1.0, hi_open=True, default=0.0,
                       doc="probability that a beam returns nothing"),
+    "clutter": _CHANCE("furniture against the walls and in the corners (twin.clutter)"),
+    "furniture": Span(item=Number(lo=0, hi=30, integer=True), default=(2, 6),
+                      doc="pieces of furniture in a furnished room, uniform"),
+    "recess": _CHANCE("a recess narrower than the chair in a wall"),
+    "wide_opening": _CHANCE("an opening wider than a doorway, into an alcove"),
+    "rotate": _CHANCE("the room turned by a uniform angle (walls at any angle to the axes)"),
+    "thick_walls": _CHANCE("thick walls (0.2–0.4 m) with a stepped reveal at the doorway"),
+    "second_door": _CHANCE("a second doorway, in a side or the back wall"),
 })
 #: the ``[criteria]`` table (success and :class:`ComfortLimits`)
 CRITERIA = Table(default={}, fields={
@@ -182,10 +209,12 @@ CRITERIA_KEYS = set(CRITERIA.fields)
 
 @dataclass(frozen=True)
 class GainSet:
-    """One named gain set, ready to run: the loop config it makes."""
+    """One named gain set, ready to run: the loop config it makes, or the policy it runs
+    instead of the paper's pipeline (``module:Class``, a file path absolute)."""
 
     name: str
     config: LoopConfig
+    policy: str | None = None
 
 
 @dataclass(frozen=True)
@@ -210,13 +239,24 @@ class ScenarioDistribution:
     occupant_mass: tuple[float, float] = (55.0, 125.0)
     range_sigma: float = 0.01
     dropout: float = 0.0
+    clutter: float = 0.0
+    furniture: tuple[int, int] = (2, 6)
+    recess: float = 0.0
+    wide_opening: float = 0.0
+    rotate: float = 0.0
+    thick_walls: float = 0.0
+    second_door: float = 0.0
 
     def scenario(self, seed: int):
         """The :class:`twin.scenario.Scenario` of ``seed``."""
         import math
 
+        from wheelchair_twin.twin.clutter import Clutter
         from wheelchair_twin.twin.scenario import SensorNoise, random_scenario
 
+        clutter = Clutter(furniture=self.clutter, pieces=self.furniture, recess=self.recess,
+                          wide_opening=self.wide_opening, rotate=self.rotate,
+                          thick_walls=self.thick_walls, second_door=self.second_door)
         return random_scenario(
             seed, door_width=self.door_width, dispositions=self.dispositions,
             start_distance=self.start_distance,
@@ -224,7 +264,7 @@ class ScenarioDistribution:
             person_probability=self.person_probability,
             people=self.people, people_kinds=tuple(self.people_kinds),
             noise=SensorNoise(range_sigma=self.range_sigma, dropout=self.dropout),
-            occupant_mass=self.occupant_mass)
+            occupant_mass=self.occupant_mass, clutter=clutter if clutter.any else None)
 
 
 @dataclass(frozen=True)
@@ -241,6 +281,8 @@ def gain_set(src: Path, name: str, d: dict) -> GainSet:
     :data:`GAIN_SET`)."""
     w = f"gains.{name}"
     v = GAIN_SET.check(d, src, w)
+    if v["policy"] is not None:
+        return policy_set(src, name, d, v["policy"])
     g = Gains()
     if v["K1"] is not None:
         g.K1 = np.diag(v["K1"])
@@ -273,6 +315,24 @@ def gain_set(src: Path, name: str, d: dict) -> GainSet:
                          f"got {lim.v_slow:g}")
     cfg = LoopConfig(gains=g, limits=lim, adapt=v["adapt"], localization=v["localization"])
     return GainSet(name, cfg)
+
+
+def policy_set(src: Path, name: str, d: dict, spec: str) -> GainSet:
+    """The set of ``[gains.NAME]`` with ``policy = "module:Class"``: checked now (the class
+    loads and has reset() and act()), a file path made absolute."""
+    from wheelchair_twin.pipeline.policy import absolute_spec, policy_class
+
+    w = f"gains.{name}"
+    others = sorted(set(d) - {"policy"})
+    if others:
+        raise InputError(src, f"{w}.{others[0]}", "a set with a policy runs that controller, "
+                         "not the paper's pipeline: no gain keys beside policy")
+    module, sep, attr = spec.rpartition(":")
+    if sep and (module.endswith(".py") or "/" in module) and not Path(module).is_absolute():
+        spec = f"{Path(src).parent / module}:{attr}"
+    spec = absolute_spec(spec)
+    policy_class(spec, f"{w}.policy", str(src))
+    return GainSet(name, LoopConfig(), spec)
 
 
 def load_gains(path: str | Path, field: str = "") -> GainsFile:

@@ -1,15 +1,18 @@
 """The run drawn from above, as the paper's Fig. 5–7 (matplotlib, Agg backend).
 
-True walls (grey), the SLAM's map in the world frame — walls from the secondary map of
-segment endpoints, corners, the doorway with its 2-σ covariance ellipse — the planned
-nodes and spline of every plan (the last one bold), the estimated and the true path of
-the axle centre, each person's track, and for each person the chair's true footprint at
-its closest approach to them with the person where they stood at that instant (with the
+The room (grey): every static obstacle of the compiled model — walls, furniture, of a
+generated room or a user's file, of any shape — as the laser's plane cuts it
+(``RunResult.walls``, from ``twin.outlines``), with the jambs of the doorway the run was
+judged on; the SLAM's map in the world frame — walls from the secondary map of segment
+endpoints, corners, the doorway with its 2-σ covariance ellipse — the planned nodes and
+spline of every plan (the last one bold), the estimated and the true path of the axle
+centre, each person's track, and for each person the chair's true footprint at its
+closest approach to them with the person where they stood at that instant (with the
 clearance). Beside it, the time series a control paper prints: the tracking error
 ‖h_d − ĥ‖, the speed u, the switching mode Con, V_eT = e_Tᵀ P e_T and θ̂1…θ̂6 (each over
-its initial value). The SLAM's global frame is placed in the world
-with the true pose at the instant the door was first detected (as the frames are
-defined, paper §II-D); nothing here feeds back into the run.
+its initial value). The SLAM's global frame is placed in the world with the true pose at
+the instant the door was first detected (as the frames are defined, paper §II-D);
+nothing here feeds back into the run.
 """
 
 from __future__ import annotations
@@ -92,8 +95,9 @@ def plot_run(result, path: str | Path) -> Path:
                 label="doorway (2σ)")
     _people(ax, result)
     sc = result.scenario
-    if sc.door is not None:
-        j = sc.door.jambs
+    door = getattr(result, "door", None) or sc.door  # the doorway the run was judged on
+    if door is not None:
+        j = door.jambs
         ax.plot(j[:, 0], j[:, 1], "|", color="tab:purple", ms=14, mew=2, zorder=7)
     m = result.metrics
     ax.set_title(f"{sc.name}: {m.result}, collision {m.collision}, "
