@@ -67,6 +67,7 @@ from wheelchair_twin.pipeline.planning.footprint import (
     Obstacles,
     first_conflict,
     motion_poses,
+    passage_depth,
     trajectory_poses,
 )
 from wheelchair_twin.pipeline.planning.frontier import Path, PlannerParams
@@ -155,6 +156,10 @@ class DoorCrossing:
                                       chair_width=chair.width)
         self.door_params = replace(cfg.door, chair_width=chair.width)
         self.body = Body.of(chair)
+        # where the jamb margin holds along the doorway's axis: the chair's extent on the
+        # straight crossing (approach before the door line, beyond after it)
+        self._passage = passage_depth(self.body, self.planner_params.approach,
+                                      self.planner_params.beyond, cfg.clearance)
         self.planner = SweptPlanner(self.planner_params, cfg.limits, self.body, cfg.clearance)
         self.controller = AdaptiveController(cfg.gains, a=chair.control_point)
         self.controller.adapt = cfg.adapt
@@ -322,7 +327,10 @@ class DoorCrossing:
 
     def _perceive(self, scan: Scan, t: float) -> None:
         """Fold the scan into the obstacle memory and gather what the footprint test
-        avoids this period: the memory's points (margins by place) and the people."""
+        avoids this period: the memory's points (margins by place: ``jamb`` within the
+        doorway's passage, from the chair's rear at the start of the straight approach
+        to its front at the end of the crossing, :func:`footprint.passage_depth`;
+        ``wall`` elsewhere) and the people."""
         cfg = self.config
         door = np.asarray(self.localizer.door, float)
         n = self._door_normal
@@ -332,7 +340,7 @@ class DoorCrossing:
         cl = cfg.clearance
         known = Obstacles(self.memory.points(), people=self.memory.people(), t=t,
                           person_margin=cl.person, horizon=cl.horizon, growth=cl.growth)
-        known.static_margins(door, cl, self._door_radius, n)
+        known.static_margins(door, cl, self._door_radius, n, self._passage)
         self._known = known
         self._walkers = [(a, b) for tr, (a, b) in self.memory.assigned
                          if tr.hits >= cfg.memory.confirm and tr.speed > WALKING]

@@ -50,7 +50,9 @@ class Clearance:
         person: from a person's outline (default 0.2 m).
         wall: from static obstacles away from the doorway (default 0.05 m).
         jamb: from static obstacles in the doorway's passage: within ``jamb_radius`` of
-            its axis and 1.2 m of its line (its jambs, a side wall it abuts).
+            its axis, from where the chair's rear is when h enters the straight approach
+            to where its front is when h stops beyond the door (:func:`passage_depth`):
+            its jambs, and a side wall it abuts all along the approach.
         jamb_radius: m from the doorway's axis where ``jamb`` applies; the loop widens
             it to the detected doorway's half width + 0.25 m.
         horizon: s for which a person's velocity is extrapolated.
@@ -91,20 +93,23 @@ class Obstacles:
 
     def static_margins(self, door: np.ndarray | None, clearance: Clearance,
                        radius: float | None = None, normal: np.ndarray | None = None,
-                       depth: float = 1.2) -> None:
+                       depth: float | tuple[float, float] = 1.2) -> None:
         """Set ``margins``: ``jamb`` near the doorway, ``wall`` elsewhere. Near means
-        within ``radius`` of ``door``, or, given the door's ``normal``, within ``radius``
-        of the doorway's axis and ``depth`` of the door line: the passage the whole chair
-        is in while it crosses (a side wall the doorway abuts included)."""
+        within ``radius`` of ``door``, or, given the door's ``normal`` (pointing
+        through), within ``radius`` of the doorway's axis and from ``depth[0]`` before
+        the door line to ``depth[1]`` beyond it (one number: both): the passage the
+        whole chair is in while it crosses lined up with the doorway, a side wall the
+        doorway abuts included (:func:`passage_depth`)."""
         m = np.full(len(self.points), clearance.wall)
         if door is not None and len(self.points):
             r = clearance.jamb_radius if radius is None else radius
+            before, after = (depth, depth) if np.isscalar(depth) else depth
             rel = self.points - np.asarray(door, float)
             near = (rel ** 2).sum(axis=1) < r * r
             if normal is not None:
                 n = np.asarray(normal, float)
                 along, across = rel @ n, rel @ np.array([-n[1], n[0]])
-                near |= (np.abs(along) < depth) & (np.abs(across) < r)
+                near |= (along > -before) & (along < after) & (np.abs(across) < r)
             m[near] = clearance.jamb
         self.margins = m
 
@@ -129,6 +134,28 @@ class Body:
     def reach(self) -> float:
         """Farthest point of the rectangle from the axle."""
         return math.hypot(max(self.rear, self.front), self.half)
+
+
+def passage_depth(body: Body, approach: float, beyond: float,
+                  clearance: Clearance) -> tuple[float, float]:
+    """(before, after): how far before and beyond the door line the points lie that the
+    chair's rectangle comes within a margin of while h is on the straight crossing of
+    the doorway (paper §II-C as extended in :mod:`.frontier`: ``approach`` m before the
+    door line along its normal, ``beyond`` m after it).
+
+    Along that stretch the chair is lined up with the doorway, its sides at the chair's
+    half width from the axis, so whatever stands beside it there — the jambs, and a
+    side wall the doorway abuts, which runs beside the whole approach (and, beyond the
+    door, a wall in line with the jamb) — is as near as the jambs are and must be held
+    to the same ``jamb`` margin: a 0.81 m door leaves a 0.62 m chair 9.5 cm each side,
+    less than ``wall`` + ``spare``, so with the wall margin on the abutting wall no plan
+    along the doorway's own axis would pass. With h at the start of the approach the
+    rear is ``a + rear`` behind h; with h stopped beyond the door the front is
+    ``front − a`` ahead of it; a point counts up to the largest margin (+ ``spare``)
+    past either end."""
+    reach = max(clearance.wall, clearance.jamb) + clearance.spare
+    return (approach + body.a + body.rear + reach,
+            beyond + max(body.front - body.a, 0.0) + reach)
 
 
 @kernel

@@ -68,3 +68,48 @@ def test_relaxed_margins_let_the_chair_leave_but_not_approach():
     assert not first_conflict(away, ts, BODY, obs, relax=False).clear
     assert first_conflict(away, ts, BODY, obs).clear
     assert not first_conflict(towards, ts, BODY, obs).clear
+
+
+def _abutting_doorway(width: float = 0.81) -> np.ndarray:
+    """Points of a doorway of ``width`` at the origin (normal +y, wall 0.12 m thick)
+    abutting a side wall at x = −width/2 that runs 4 m back along the approach."""
+    half = 0.5 * width
+    xs = np.arange(half, 2.0, 0.02)
+    wall = np.vstack([np.column_stack((xs, np.zeros_like(xs))),
+                      np.column_stack((xs, np.full_like(xs, 0.12)))])
+    ys = np.arange(-4.0, 0.12, 0.02)
+    side = np.column_stack((np.full_like(ys, -half), ys))
+    return np.vstack([wall, side])
+
+
+def test_a_lined_up_crossing_beside_an_abutting_side_wall_passes_with_the_spare():
+    """A 0.81 m doorway abutting the side wall leaves a 0.62 m chair 9.5 cm each side.
+    h on the doorway's axis from the start of the loop's straight approach (1.6 m) to
+    its end beyond the door (1.4 m): the side wall is as near as the jambs the whole
+    way, and with the jamb margin over the passage (passage_depth) the new plan passes
+    with the spare. With the passage cut at 1.2 m of the door line the wall margin
+    (+ spare, 10 cm) met the lined-up chair on the abutting wall and no plan passed;
+    3 cm off the axis towards the wall it still fails."""
+    from wheelchair_twin.pipeline.planning.footprint import Clearance, passage_depth
+
+    cl = Clearance()
+    approach, beyond = 1.6, 1.4
+    pts = _abutting_doorway()
+    door, normal = np.zeros(2), np.array([0.0, 1.0])
+    radius = max(cl.jamb_radius, 0.5 * 0.81 + 0.25)
+    depth = passage_depth(BODY, approach, beyond, cl)
+    assert depth[0] >= approach + BODY.a + BODY.rear + cl.wall + cl.spare - 1e-12
+    assert depth[1] >= beyond + BODY.front - BODY.a + cl.wall + cl.spare - 1e-12
+
+    def test(x: float, d) -> bool:
+        ys = np.arange(-approach, beyond + 1e-9, 0.2)
+        traj = build_trajectory(np.column_stack((np.full_like(ys, x), ys)),
+                                heading=math.pi / 2)
+        poses, ts = trajectory_poses(traj, 0.0, traj.duration, math.pi / 2, BODY)
+        obs = Obstacles(pts)
+        obs.static_margins(door, cl, radius, normal, d)
+        return first_conflict(poses, ts, BODY, obs, spare=cl.spare).clear
+
+    assert test(0.0, depth)
+    assert not test(0.0, 1.2)
+    assert not test(-0.03, depth)
