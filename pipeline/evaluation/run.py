@@ -36,6 +36,7 @@ class RunResult:
     walls: list[np.ndarray]  # true obstacle outlines (world) at the laser's height
     policy: object = None  # the policy that drove
     door: object = None  # the true doorway the run was judged against (twin.scenario.Door)
+    chair: object = None  # the twin's chair (twin.sim.ChairGeometry): the true footprint
 
 
 class Episode:
@@ -199,4 +200,4 @@ def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None
     if progress is not None:
         progress(1.0)
     return RunResult(metrics, ep.samples, ep.snapshots, pipe, ep.frame, scenario,
-                     list(tw.obstacle_sections().values()), pol, door)
+                     list(tw.obstacle_sections().values()), pol, door, tw.chair)

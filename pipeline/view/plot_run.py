@@ -118,7 +118,7 @@ def _people(ax, result) -> None:
     from wheelchair_twin.pipeline.evaluation.metrics import closest_approaches, footprint_corners
 
     sc, samples = result.scenario, result.samples
-    chair = result.pipeline.chair
+    chair = _chair(result)
     radii = [p.radius for p in sc.people]
     rear, front = -chair.footprint[0], chair.footprint[1]
     for i, (k, gap) in enumerate(closest_approaches(samples, chair, radii)):
@@ -139,18 +139,25 @@ def _people(ax, result) -> None:
                     textcoords="offset points", fontsize=7, color="tab:orange")
 
 
+def _chair(result):
+    """The chair of the run: the twin's (its true build), else the pipeline's."""
+    chair = getattr(result, "chair", None)
+    return chair if chair is not None else result.pipeline.chair
+
+
 def _series(result, axes) -> None:
-    """Tracking error, speed, Con, V_eT and θ̂ / θ̂0 over time (module doc)."""
-    samples, snaps = result.samples, result.snapshots
+    """Tracking error, speed, Con, V_eT and θ̂ / θ̂0 over time (module doc); a policy
+    without snapshots has no V_eT or θ̂ (their panels stay empty)."""
+    samples = result.samples
+    snaps = [sn for sn in result.snapshots if sn is not None]
     t = np.array([s.t for s in samples])
-    a = result.pipeline.chair.control_point
+    a = (result.pipeline.chair if result.pipeline is not None else _chair(result)).control_point
     err = np.full(len(samples), np.nan)
     for k, s in enumerate(samples):
         if s.h_d is not None and s.est_axle is not None:
             x, y, psi = s.est_axle
             err[k] = math.hypot(s.h_d[0] - x - a * math.cos(psi), s.h_d[1] - y - a * math.sin(psi))
-    V = np.array([sn.V for sn in snaps])
-    theta = np.array([sn.theta_hat for sn in snaps])
+    V = np.array([sn.V if sn is not None else np.nan for sn in result.snapshots])
     rows = [(err, "‖h_d − ĥ‖ (m)"), (np.array([s.u for s in samples]), "u (m/s)"),
             (np.array([s.mode if s.phase == "track" else np.nan for s in samples]), "Con"),
             (V, "V_eT")]
@@ -162,11 +169,15 @@ def _series(result, axes) -> None:
     axes[2].set_yticks([1, 2, 3])
     if np.isfinite(V).any() and np.nanmax(V) > 0:
         axes[3].set_yscale("log")
-    base = np.where(np.abs(theta[0]) > 1e-12, theta[0], 1.0)
-    for i in range(theta.shape[1]):
-        axes[4].plot(t, theta[:, i] / base[i], lw=1.0, label=f"θ̂{i + 1}")
+    if snaps:
+        ts = np.array([s.t for s, sn in zip(samples, result.snapshots, strict=True)
+                       if sn is not None])
+        theta = np.array([sn.theta_hat for sn in snaps])
+        base = np.where(np.abs(theta[0]) > 1e-12, theta[0], 1.0)
+        for i in range(theta.shape[1]):
+            axes[4].plot(ts, theta[:, i] / base[i], lw=1.0, label=f"θ̂{i + 1}")
+        axes[4].legend(fontsize=6, ncol=6, loc="upper left")
     axes[4].set_ylabel("θ̂ / θ̂0", fontsize=8)
     axes[4].set_xlabel("t (s)", fontsize=8)
-    axes[4].legend(fontsize=6, ncol=6, loc="upper left")
     axes[4].grid(alpha=0.3)
     axes[4].tick_params(labelsize=7)
