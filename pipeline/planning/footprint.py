@@ -16,8 +16,10 @@ The test (:func:`first_conflict`) asks, for every pose in time order, whether th
 rectangle keeps its margin from
 
 * every static point (walls, furniture, anything the obstacle memory holds, the current
-  scan's returns): ``wall`` metres, ``jamb`` near the doorway's jambs (the doorway is the
-  narrowest passage of the run: a 0.62 m chair in a 0.8 m door has 9 cm each side);
+  scan's returns): ``wall`` metres, ``jamb`` in the doorway's passage — its jambs, and
+  a side wall it abuts wherever the chair runs beside it lined up with the doorway
+  (:func:`passage_depth`): the doorway is the narrowest passage of the run, a 0.62 m
+  chair in a 0.8 m door has 9 cm each side;
 * every tracked person, predicted at the pose's time along its velocity (for at most
   ``horizon`` seconds, then held), grown with the prediction's age (up to the horizon)
   by the uncertainty of its velocity (its 1-σ, between ``growth`` and twice that:
