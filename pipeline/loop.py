@@ -66,8 +66,10 @@ from wheelchair_twin.pipeline.planning.footprint import (
     Conflict,
     Obstacles,
     first_conflict,
+    first_conflict_until,
     motion_poses,
     passage_depth,
+    static_reach,
     trajectory_poses,
 )
 from wheelchair_twin.pipeline.planning.frontier import Path, PlannerParams
@@ -160,7 +162,8 @@ class DoorCrossing:
         # straight crossing (approach before the door line, beyond after it)
         self._passage = passage_depth(self.body, self.planner_params.approach,
                                       self.planner_params.beyond, cfg.clearance)
-        self.planner = SweptPlanner(self.planner_params, cfg.limits, self.body, cfg.clearance)
+        self.planner = SweptPlanner(self.planner_params, cfg.limits, self.body, cfg.clearance,
+                                    replan_beyond=cfg.stop_replanning_within)
         self.controller = AdaptiveController(cfg.gains, a=chair.control_point)
         self.controller.adapt = cfg.adapt
         self.localizer = self._make_localizer()
@@ -416,10 +419,14 @@ class DoorCrossing:
 
     def _trajectory_conflict(self, traj, t: float, horizon: float) -> Conflict:
         """The swept-footprint test of ``traj`` from now for ``horizon`` seconds, from the
-        chair's estimated heading."""
+        chair's estimated heading: people on every pose, the static points on those the
+        chair drives before its next replan, as the planner tests its plans
+        (:func:`footprint.static_reach`)."""
         psi = float(self.localizer.pose[2])
         poses, ts = trajectory_poses(traj, t, t + horizon, psi, self.body)
-        return first_conflict(poses, ts, self.body, self._known)
+        reach = static_reach(poses, self.body, self.localizer.door, self.planner.replan_beyond,
+                             self.planner.last_band)
+        return first_conflict_until(poses, ts, self.body, self._known, reach)
 
     def _still_clear(self, t: float, door_g: np.ndarray) -> bool:
         """Is the rest of the current trajectory still footprint-clear, and the door where

@@ -41,7 +41,8 @@ from wheelchair_twin.pipeline.planning.footprint import (
     Clearance,
     Conflict,
     Obstacles,
-    first_conflict,
+    first_conflict_until,
+    static_reach,
     trajectory_poses,
 )
 from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
@@ -108,11 +109,18 @@ class SweptPlanner:
         limits: the trajectory's time law.
         body: the chair's rectangle.
         clearance: the margins.
+        replan_beyond: the loop replans at each node while h is farther than this from
+            the door (None: it never replans, every plan is tested on all its poses).
+        last_band: how much farther a plan must start to be followed only up to there
+            (:func:`.footprint.static_reach`).
     """
 
     def __init__(self, params: PlannerParams, limits: Limits, body: Body,
-                 clearance: Clearance) -> None:
+                 clearance: Clearance, replan_beyond: float | None = None,
+                 last_band: float = 0.6) -> None:
         self.params = params
+        self.replan_beyond = replan_beyond
+        self.last_band = last_band
         self.body = body
         self.clearance = clearance
         self.limits = limits
@@ -122,10 +130,14 @@ class SweptPlanner:
 
     def test(self, path: Path, t0: float, psi: float, obstacles: Obstacles) -> Conflict:
         """The swept-footprint test of ``path``'s whole trajectory from ``t0``, the chair's
-        heading then being ``psi``, with the margins grown by ``clearance.spare``."""
+        heading then being ``psi``, with the margins grown by ``clearance.spare``: people
+        on every pose, static points on the poses the chair drives before it replans
+        (:func:`.footprint.static_reach`; all of them with ``replan_beyond`` None)."""
         traj = path.trajectory
         poses, ts = trajectory_poses(traj, t0, traj.t0 + traj.duration, psi, self.body)
-        return first_conflict(poses, ts, self.body, obstacles, spare=self.clearance.spare)
+        reach = static_reach(poses, self.body, path.door, self.replan_beyond, self.last_band)
+        return first_conflict_until(poses, ts, self.body, obstacles, reach,
+                                    spare=self.clearance.spare)
 
     def plan(self, scan: Scan, pose_h: np.ndarray, door: np.ndarray,
              door_normal: np.ndarray | None, start: DesiredState | None, t0: float,

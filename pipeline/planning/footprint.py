@@ -312,6 +312,56 @@ def first_conflict(poses: np.ndarray, times: np.ndarray, body: Body,
                     kind == 1)
 
 
+def static_reach(poses: np.ndarray, body: Body, door: np.ndarray | None,
+                 replan_beyond: float | None, last_band: float) -> int:
+    """How many of ``poses`` (axle poses along a trajectory of h, the first now) the
+    *static* points must be tested on: all of them, unless the chair will replan before
+    it drives the rest. The loop replans at each frontier node while h is farther than
+    ``replan_beyond`` from the ``door``, so a plan that starts farther than
+    ``replan_beyond + last_band`` away (``last_band``: the reach of the first node) is
+    followed only up to where h comes within ``replan_beyond``; beyond that a later plan,
+    made from nearer and lined up with the doorway, is tested against the walls and jambs
+    then in view (and the last one, from within ``replan_beyond + last_band``, on all of
+    its poses). People are always tested on every pose (:func:`first_conflict_until`)."""
+    poses = np.asarray(poses, float).reshape(-1, 3)
+    if door is None or replan_beyond is None or not len(poses):
+        return len(poses)
+    door = np.asarray(door, float)
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    h = poses[:, :2] + body.a * np.column_stack((c, s))
+    d = np.hypot(*(h - door).T)
+    if d[0] <= replan_beyond + last_band:
+        return len(poses)
+    inside = np.flatnonzero(d <= replan_beyond)
+    return len(poses) if not len(inside) else int(inside[0]) + 1
+
+
+def first_conflict_until(poses: np.ndarray, times: np.ndarray, body: Body,
+                         obstacles: Obstacles, static_poses: int, relax: bool = True,
+                         spare: float = 0.0) -> Conflict:
+    """:func:`first_conflict` with the static points tested on the first
+    ``static_poses`` poses only (:func:`static_reach`) and the people on all."""
+    poses = np.asarray(poses, float).reshape(-1, 3)
+    times = np.asarray(times, float).reshape(-1)
+    if static_poses >= len(poses):
+        return first_conflict(poses, times, body, obstacles, relax=relax, spare=spare)
+    k = max(int(static_poses), 1)
+    walls = first_conflict(poses[:k], times[:k], body, Obstacles(
+        obstacles.points, obstacles.margins, np.zeros((0, 6)), obstacles.t,
+        obstacles.person_margin, obstacles.horizon, obstacles.growth),
+        relax=relax, spare=spare)
+    people = first_conflict(poses, times, body, Obstacles(
+        np.zeros((0, 2)), np.zeros(0), obstacles.people, obstacles.t,
+        obstacles.person_margin, obstacles.horizon, obstacles.growth),
+        relax=relax, spare=spare)
+    slack = min(walls.slack, people.slack)
+    if walls.clear and people.clear:
+        return Conflict(-1, math.inf, slack)
+    first = walls if people.clear or (not walls.clear and walls.index <= people.index) \
+        else people
+    return Conflict(first.index, first.t, slack, first.person)
+
+
 def trajectory_poses(traj, t_from: float, t_to: float, psi0: float, body: Body,
                      ds: float = 0.05, dt: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
     """Axle poses (k, 3) and times (k,) of the chair following ``traj`` (a
