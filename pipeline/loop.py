@@ -20,7 +20,10 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             the current trajectory keeps half the chair's width (+ half the margin) from
             every return of the new scan and the door estimate moved less than 5 cm, the
             path is kept — each new spline restarts the adaptation at Con = 1 and changes
-            the curvature, which the chair feels as jerk;
+            the curvature, which the chair feels as jerk. Plans and the current
+            trajectory (``check_ahead`` s of it, every period) are tested with the
+            swept footprint: people on every pose, walls and jambs on the poses the
+            chair drives before its next replan (:func:`planning.footprint.static_reach`);
 ``wait``    the planner reports the doorway blocked (a person in it) or something is
             right in front of the chair: brake, keep replanning; after
             ``backoff_after`` s back off slowly by ``backoff_distance`` (a person may be

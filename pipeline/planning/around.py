@@ -24,6 +24,9 @@ until one passes:
    the spline may leave in any direction, towards the via point; the swept-footprint
    test decides.
 
+Each test holds the people to every pose of the trajectory and the static points to the
+poses the chair drives before its next replan (:func:`.footprint.static_reach`).
+
 When none passes, the path is ``blocked`` with a reason that says whether a person or a
 wall is in the way; the loop then waits (paper: "a person temporarily blocking the
 doorway") and replans every period.
@@ -117,7 +120,7 @@ class SweptPlanner:
 
     def __init__(self, params: PlannerParams, limits: Limits, body: Body,
                  clearance: Clearance, replan_beyond: float | None = None,
-                 last_band: float = 0.6) -> None:
+                 last_band: float = 0.3) -> None:
         self.params = params
         self.replan_beyond = replan_beyond
         self.last_band = last_band

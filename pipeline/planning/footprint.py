@@ -30,6 +30,17 @@ It returns the first pose that breaks a margin (or −1) and the least slack see
 loop knows where a path stops being free. The loop's look-ahead tests the braking
 motion with the same function, the planner every plan and replan.
 
+A plan is not driven to its end: the loop replans at each frontier node while h is
+farther than ``stop_replanning_within`` from the door. The planner and the loop's test of
+the current trajectory (:func:`first_conflict_until`) therefore hold the *static* points
+only to the poses the chair drives before that stretch ends (:func:`static_reach`); a
+later plan, made nearer, lined up with the doorway and with the doorway's far side in
+view, is tested against them (a plan that starts within ``last_band`` of that stretch's
+end — the last one — on all its poses). People are tested on every pose of every plan.
+Without this a plan made far away and off the doorway's axis, which the replans at the
+nodes would line up, failed at the jambs by millimetres, and a point remembered beyond
+the doorway (where a person stood, not yet seen through) blocked the room from afar.
+
 The inner loop is a compiled kernel (``pipeline.kernels``): poses × points, a few
 thousand rectangle-point distances a call.
 """

@@ -10,8 +10,10 @@ from wheelchair_twin.pipeline.planning.footprint import (
     Body,
     Obstacles,
     first_conflict,
+    first_conflict_until,
     headings,
     motion_poses,
+    static_reach,
     trajectory_poses,
 )
 from wheelchair_twin.pipeline.planning.trajectory import build_trajectory
@@ -113,3 +115,24 @@ def test_a_lined_up_crossing_beside_an_abutting_side_wall_passes_with_the_spare(
     assert test(0.0, depth)
     assert not test(0.0, 1.2)
     assert not test(-0.03, depth)
+
+
+def test_static_points_count_only_until_the_next_replan_but_people_always():
+    """A plan that starts 4 m from the door is replanned while h is farther than 1.2 m:
+    a wall point beyond that stretch does not block it (a later plan, made nearer,
+    tests it), a plan starting within 1.2 + 0.3 m is tested on all its poses, and a
+    person beyond the stretch blocks either way."""
+    door = np.array([4.7, 0.0])
+    traj = build_trajectory(np.array([[0.7, 0.0], [5.5, 0.0]]), heading=0.0)
+    poses, ts = trajectory_poses(traj, 0.0, traj.duration, 0.0, BODY)
+    k = static_reach(poses, BODY, door, 1.2, 0.3)
+    h = poses[:, 0] + BODY.a
+    assert 0 < k < len(poses) and abs(h[k - 1] - 3.5) < 0.1
+    wall = Obstacles(np.array([[5.2, 0.0]]), np.array([0.05]))
+    assert not first_conflict(poses, ts, BODY, wall).clear
+    assert first_conflict_until(poses, ts, BODY, wall, k).clear
+    near = poses[h > 3.4]
+    assert static_reach(near, BODY, door, 1.2, 0.3) == len(near)
+    person = Obstacles(people=np.array([[5.2, 0.0, 0.0, 0.0, 0.22, 0.0]]), t=0.0)
+    c = first_conflict_until(poses, ts, BODY, person, k)
+    assert not c.clear and c.person
