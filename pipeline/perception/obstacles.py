@@ -142,8 +142,9 @@ class ObstacleMemory:
         r = np.asarray(scan.ranges, float)
         ang = np.asarray(scan.angles, float)
         finite = np.isfinite(r)
-        gx = ox + r * np.cos(ang + psi)
-        gy = oy + r * np.sin(ang + psi)
+        rf = np.where(finite, r, 0.0)  # no-returns (inf, nan) placed at the laser, unused
+        gx = ox + rf * np.cos(ang + psi)
+        gy = oy + rf * np.sin(ang + psi)
 
         blobs = self._blobs(r, finite, gx, gy, ox, oy)
         moving_beams = self._track(blobs, r, ang, psi, ox, oy, t, dt, scan)
