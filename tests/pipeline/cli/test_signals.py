@@ -72,22 +72,23 @@ def _files(folder: Path) -> set[str]:
 
 
 def _warm() -> None:
-    """Compile the kernels once, so that the instants below fall in the commands' work."""
+    """Compile the kernels and build matplotlib's font cache once (a fresh install's first
+    plot spends seconds on it), so that the commands' timings and the instants below fall
+    in the commands' own work."""
     subprocess.run([sys.executable, "-c",
-                    "from wheelchair_twin.pipeline.warmup import warm_up; warm_up()"],
+                    "from wheelchair_twin.pipeline.warmup import warm_up; warm_up()\n"
+                    "import matplotlib; matplotlib.use('Agg')\n"
+                    "import matplotlib.pyplot as plt; plt.figure().savefig(__import__('io')"
+                    ".BytesIO(), format='png')"],
                    check=True, capture_output=True)
 
 
 def test_sigterm_during_a_run_exits_143_and_leaves_nothing(tmp_path):
-    """SIGTERM at 40 % of the run's own duration on this machine (timed by one run to its
+    """SIGTERM at 40 % of the run's own duration on this machine (timed by runs to their
     end first: a fixed instant became the run's end as the scene assembly got faster)."""
     _warm()
     argv = ["run", "door-left", "--json", "m.json", "--plot", "p.png", "--log", "l.mcap"]
-    (tmp_path / "timing").mkdir()
-    t0 = time.monotonic()
-    whole = _start(argv, tmp_path / "timing", uuid.uuid4().hex)
-    assert whole.wait(timeout=300) == 0
-    duration = time.monotonic() - t0
+    duration = _duration(argv, tmp_path / "timing")
     folder = tmp_path / "run"
     folder.mkdir()
     tag = uuid.uuid4().hex
@@ -177,13 +178,17 @@ def _setup(folder: Path) -> None:
 
 
 def _duration(argv: list[str], folder: Path) -> float:
-    """Wall time of one run of the command to its end (s)."""
+    """Wall time of a run of the command to its end (s): the shorter of two (the first
+    of a fresh install can be the slower by far: caches)."""
     _setup(folder)
-    t0 = time.monotonic()
-    proc = _start(argv, folder, uuid.uuid4().hex)
-    _, err = proc.communicate(timeout=300)
-    assert proc.returncode == 0, err
-    return time.monotonic() - t0
+    times = []
+    for _ in range(2):
+        t0 = time.monotonic()
+        proc = _start(argv, folder, uuid.uuid4().hex)
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err
+        times.append(time.monotonic() - t0)
+    return min(times)
 
 
 def _check_validate_outputs(folder: Path) -> None:
