@@ -47,9 +47,32 @@ constant and K_A = K_Aᵀ > 0::
       = −e_Tᵀ Q e_T + 2 θ̃ᵀ (K_A θ̂' − Yᵀ P e_T)                                     (E7)
 
 so the law θ̂' = K_A⁻¹ Yᵀ P e_T                                                     (E8)
-gives V̇ = −e_Tᵀ Q e_T ≤ 0: e_T, θ̃ bounded, and (Barbalat, ė_T bounded) e_T → 0.
-With θ̂ exact (θ̃ = 0) and no adaptation, V_eT = e_Tᵀ P e_T alone is a Lyapunov function
-with V̇_eT = −e_Tᵀ Q e_T; ``tests/pipeline/test_control.py`` checks it in the ideal model.
+gives V̇ = −e_Tᵀ Q e_T ≤ 0.
+
+What is proved, and under which assumptions. (E7)–(E8) hold in continuous time, for the
+model (E2) with θ constant, with no clip active (saturation breaks (E5)), no projection
+reset, T built from the actual ν̇, and one K_A held fixed. Then V is non-increasing,
+e_T and θ̃ stay bounded and (Barbalat, ė_T bounded) e_T → 0; θ̃ need not → 0 (that needs
+persistent excitation). Nothing more is claimed for the scheme as it runs:
+
+* Con = 3 freezes θ̂: V̇ = −e_Tᵀ Q e_T − 2 e_Tᵀ P Y θ̃ has no fixed sign while θ̃ ≠ 0,
+  and V can grow. The dead zone gives what dead zones give in adaptive control: θ̂ does
+  not drift on noise, and e_T leaves the set V_eT ≤ C_V3 only to re-enter Con = 2, where
+  V decreases again — a bound near the dead zone's size, not e_T → 0. Only with θ̃ = 0
+  is V_eT = e_Tᵀ P e_T alone a Lyapunov function in Con = 3 (V̇_eT = −e_Tᵀ Q e_T).
+* Switching K_A makes V jump: by θ̃ᵀ (K_A2 − K_A1) θ̃ < 0 at Con 1 → 2 (K_A1⁻¹ < K_A2⁻¹
+  means K_A1 > K_A2), and back up when a new trajectory sets Con := 1, which also makes
+  e_T jump (a new h_d). Between switches V decreases in Con = 1 and 2; a common
+  Lyapunov function across the switches is not shown.
+* The loop runs at 0.1 s with held commands and an explicit Euler step of (E8): V
+  decreases up to a residue of the sampling that shrinks with the period; with a clip
+  active adaptation pauses (θ̂ frozen, as in Con = 3).
+
+``tests/pipeline/test_control_lyapunov.py`` checks these along closed-loop runs of the θ
+model: the full V (with the θ̃ term) non-increasing in Con = 2 up to a sampling residue
+that shrinks with the period, V growing in Con = 3 with θ̃ ≠ 0, the jump at 1 → 2, and a
+start with a large error where Con = 1 acts. ``tests/pipeline/test_control.py`` checks
+V_eT with θ̃ = 0 in Con = 3.
 
 ν̇ in discrete time. T needs the chair's actual acceleration ν̇ = M(ḧ − N). The loop runs
 at 0.1 s with commands held, so ν̇ is not measured. Two choices (``Gains.accel_source``):
@@ -76,8 +99,9 @@ Switching (paper §II-E 5)::
 Con := 1 when a new desired trajectory starts (``new_trajectory``); 1 → 2 the first time
 e_T ∈ S_A = {‖e_T‖ ≤ s_A}; 2 → 3 when V_eT = e_Tᵀ P e_T ≤ C_V3; 3 → 2 when V_eT > C_V3.
 K_A1⁻¹ < K_A2⁻¹: slow adaptation while the error is large keeps the accelerations low at
-the start of a trajectory; Con = 3 is a dead zone that stops drift from noise. Each mode is
-(E8) with a positive K_A, or θ̂ frozen, so V is non-increasing in each.
+the start of a trajectory; Con = 3 is a dead zone that stops drift from noise. Con = 1 and
+2 are (E8) with a positive K_A, so V decreases in each under the assumptions above; in
+Con = 3 it need not, and V jumps at the switches (above, "What is proved").
 
 Saturation. Commands are clipped to |u_ref| ≤ u_max, |ω_ref| ≤ w_max, and the commanded
 accelerations ν̇_c to |u̇| ≤ du_max, |ω̇| ≤ dw_max before (E4). While any clip is active

@@ -20,7 +20,10 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             the current trajectory keeps half the chair's width (+ half the margin) from
             every return of the new scan and the door estimate moved less than 5 cm, the
             path is kept — each new spline restarts the adaptation at Con = 1 and changes
-            the curvature, which the chair feels as jerk;
+            the curvature, which the chair feels as jerk. Plans and the current
+            trajectory (``check_ahead`` s of it, every period) are tested with the
+            swept footprint: people on every pose, walls and jambs on the poses the
+            chair drives before its next replan (:func:`planning.footprint.static_reach`);
 ``wait``    the planner reports the doorway blocked (a person in it) or something is
             right in front of the chair: brake, keep replanning; after
             ``backoff_after`` s back off slowly by ``backoff_distance`` (a person may be
@@ -54,11 +57,25 @@ from enum import StrEnum
 import numpy as np
 
 from wheelchair_twin.pipeline.control import AdaptiveController, Gains, J_matrix, Reference
-from wheelchair_twin.pipeline.geometry import any_within, points_to_parent, wrap
+from wheelchair_twin.pipeline.geometry import wrap
 from wheelchair_twin.pipeline.perception.door_confirmation import ConfirmParams, DoorConfirmation
 from wheelchair_twin.pipeline.perception.doorway import DoorParams, Doorway, detect_all
 from wheelchair_twin.pipeline.perception.features import FeatureParams, Features, extract
-from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
+from wheelchair_twin.pipeline.perception.obstacles import MemoryParams, ObstacleMemory
+from wheelchair_twin.pipeline.planning.around import WALKING, SweptPlanner
+from wheelchair_twin.pipeline.planning.footprint import (
+    Body,
+    Clearance,
+    Conflict,
+    Obstacles,
+    first_conflict,
+    first_conflict_until,
+    motion_poses,
+    passage_depth,
+    static_reach,
+    trajectory_poses,
+)
+from wheelchair_twin.pipeline.planning.frontier import Path, PlannerParams
 from wheelchair_twin.pipeline.planning.trajectory import DesiredState, Limits, build_trajectory
 from wheelchair_twin.pipeline.slam.odometry import OdometryLocalizer
 from wheelchair_twin.twin.observation import Observation, Scan
@@ -97,8 +114,10 @@ class LoopConfig:
     blocked_timeout: float = 30.0  # s
     replan_tol: float = 0.1  # m: "reached the closest node" (paper §II-C)
     stop_replanning_within: float = 1.2  # m of the door: the last plan carries it through
-    lookahead: float = 0.5  # s of motion the footprint must find free
-    footprint_margin: float = 0.03  # m around the footprint in that check
+    clearance: Clearance = field(default_factory=Clearance)  # margins of the footprint test
+    memory: MemoryParams = field(default_factory=MemoryParams)  # obstacle memory, people
+    lookahead: float = 0.5  # s of measured motion the footprint must find free
+    check_ahead: float = 8.0  # s of the current trajectory tested every period
     stop_decel: float = 0.6  # m/s² of commanded speed while stopping for a blocked door
     backoff_after: float = 3.0  # s blocked before the chair backs off to make room
     backoff_distance: float = 0.4  # m it backs off (once per blockage)
@@ -108,6 +127,8 @@ class LoopConfig:
     unblocked_after: float = 1.0  # s of uninterrupted tracking that end a blockage
     keep_clear_paths: bool = True  # at a node, keep the current path if still free
     door_moved_tol: float = 0.05  # m: a door estimate moved more than this forces a replan
+    approach_backoff: float = 0.2  # m/s: a person closing faster than this makes it back off
+    approach_range: float = 1.5  # m from the chair's outline where that applies
 
 
 @dataclass
@@ -123,6 +144,9 @@ class Snapshot:
     h_d: np.ndarray | None
     mode: int
     theta_hat: np.ndarray
+    V: float = math.nan  # V_eT = e_Tᵀ P e_T of the controller's latest command (tracking)
+    reason: str = ""  # why the chair waits (phase wait), else ""
+    people: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))  # tracked, global
 
 
 class DoorCrossing:
@@ -136,10 +160,17 @@ class DoorCrossing:
         self.planner_params = replace(cfg.planner, a=chair.control_point,
                                       chair_width=chair.width)
         self.door_params = replace(cfg.door, chair_width=chair.width)
-        self.planner = FrontierPlanner(self.planner_params, cfg.limits)
+        self.body = Body.of(chair)
+        # where the jamb margin holds along the doorway's axis: the chair's extent on the
+        # straight crossing (approach before the door line, beyond after it)
+        self._passage = passage_depth(self.body, self.planner_params.approach,
+                                      self.planner_params.beyond, cfg.clearance)
+        self.planner = SweptPlanner(self.planner_params, cfg.limits, self.body, cfg.clearance,
+                                    replan_beyond=cfg.stop_replanning_within)
         self.controller = AdaptiveController(cfg.gains, a=chair.control_point)
         self.controller.adapt = cfg.adapt
         self.localizer = self._make_localizer()
+        self.memory = ObstacleMemory(cfg.memory)
         self.confirmation: DoorConfirmation | None = None  # until the doorway is confirmed
         self.phase = Phase.SEARCH
         self.path: Path | None = None
@@ -149,9 +180,12 @@ class DoorCrossing:
         self.detected_at: float | None = None
         self.blocked_since: float | None = None
         self.result = "running"
+        self.reason = ""  # why the chair waits now ("" while it tracks)
         self._searched = 0.0
         self._last_cmd = (0.0, 0.0)
         self._door_normal: np.ndarray | None = None
+        self._door_radius = cfg.clearance.jamb_radius
+        self._door_width = 0.9  # m, from the latest doorway detection
         self._ticks: list[int] | None = None
         self._planned_door: np.ndarray | None = None
         self._kept = 0
@@ -159,6 +193,8 @@ class DoorCrossing:
         self._backoff_since: float | None = None  # start of the back-off under way
         self._tracking_since = 0.0
         self._ref: tuple | None = None  # (trajectory, t, its state at t), see _desired
+        self._known = Obstacles()
+        self._walkers: list[tuple[int, int]] = []
         self._widths: list[float] = []  # widths of the detections of the doorway tracked
 
     def _make_localizer(self):
@@ -182,15 +218,18 @@ class DoorCrossing:
     def snapshot(self, t: float) -> Snapshot:
         started = self.started
         traj = self.path.trajectory if self.path is not None else None
+        tracking = traj is not None and self.phase == Phase.TRACK
         return Snapshot(
             t, self.phase,
             self.localizer.pose.copy() if started else None,
             np.asarray(self.localizer.pose_cov).copy() if started else None,
             np.asarray(self.localizer.door).copy() if started else None,
             np.asarray(self.localizer.door_cov).copy() if started else None,
-            self._desired(traj, t).h if (traj is not None and self.phase == Phase.TRACK)
-            else None,
+            self._desired(traj, t).h if tracking else None,
             self.controller.mode, self.controller.theta_hat.copy(),
+            float(self.controller.last_V) if tracking else math.nan,
+            self.reason if self.phase == Phase.WAIT else "",
+            self._known.people.copy(),
         )
 
     # ------------------------------------------------------------------ the step
@@ -225,6 +264,12 @@ class DoorCrossing:
             self._note_width(door)
         if self.phase == Phase.DONE:
             return self._command(0.0, 0.0)
+        if door is not None:
+            width = float(np.hypot(*np.subtract(*np.asarray(door.jambs, float)[:2])))
+            self._door_width = width
+            self._door_radius = max(cfg.clearance.jamb_radius, 0.5 * width + 0.25)
+        if scan is not None:
+            self._perceive(scan, t)
         pose_h = self.pose_h()
         door_g = np.asarray(self.localizer.door, float)
         normal_g = self._door_normal  # the global frame is the chair frame at detection
@@ -234,15 +279,26 @@ class DoorCrossing:
 
         if self._backoff_since is not None:  # a back-off runs to its end (module doc)
             return self._wait(t, "backing off", scan)
-        obstacle = scan is not None and self._path_obstructed(scan, enc.u, enc.w)
+        obstacle = self._path_obstructed(enc.u, enc.w)
         need_plan = self.path is None or self.path.blocked or self.path.trajectory is None
         if not need_plan and dist > cfg.stop_replanning_within and to_door < 0:
             need_plan = self.path.reached_first_node(pose_h[:2], cfg.replan_tol)
+        if not need_plan and self.phase == Phase.TRACK and not obstacle:
+            # the rest of the trajectory must stay footprint-clear: replan at once if not
+            ahead = self._trajectory_conflict(self.path.trajectory, t, cfg.check_ahead)
+            if not ahead.clear:
+                need_plan = True
+                if dist <= cfg.stop_replanning_within or to_door >= 0:
+                    # no frontier search this near: stop, then the final approach
+                    self.path.blocked = True
+                    self.path.reason = ("a person in the doorway's way" if ahead.person
+                                        else "the way through is not clear")
         # after a stop, plan again only once the chair is (nearly) at rest, so that the
         # new trajectory never starts against the chair's own motion (e.g. backing off)
         at_rest = (abs(enc.u) < 0.03 and abs(enc.w) < 0.05 and abs(self._last_cmd[0]) < 0.02
                    and abs(self._last_cmd[1]) < 0.05)
-        settled = (self.phase == Phase.TRACK and self.path is not None) or at_rest
+        settled = (self.phase == Phase.TRACK and self.path is not None
+                   and not self.path.blocked) or at_rest
         if need_plan and scan is not None and settled and (
                 dist > cfg.stop_replanning_within or self.path is None or self.path.blocked):
             self._plan(scan, pose_h, door_g, normal_g, t)
@@ -264,6 +320,7 @@ class DoorCrossing:
             self.blocked_since = None
             self._backed = 0.0
         self.phase = Phase.TRACK
+        self.reason = ""
         traj = self.path.trajectory
         ref = self._desired(traj, t)
         if traj.done(t) and abs(enc.u) < 0.03 and to_door > 0:
@@ -273,6 +330,26 @@ class DoorCrossing:
         u_ref, w_ref = self.controller.command(t, pose_h, enc.u, enc.w,
                                                Reference(ref.h, ref.dh, ref.ddh), DT)
         return self._command(u_ref, w_ref)
+
+    def _perceive(self, scan: Scan, t: float) -> None:
+        """Fold the scan into the obstacle memory and gather what the footprint test
+        avoids this period: the memory's points (margins by place: ``jamb`` within the
+        doorway's passage, from the chair's rear at the start of the straight approach
+        to its front at the end of the crossing, :func:`footprint.passage_depth`;
+        ``wall`` elsewhere) and the people."""
+        cfg = self.config
+        door = np.asarray(self.localizer.door, float)
+        n = self._door_normal
+        along = np.array([-n[1], n[0]]) * 0.5 * self._door_width
+        jambs = [(*(door + sgn * along).tolist(), 0.2) for sgn in (-1.0, 1.0)]
+        self.memory.update(scan, self.localizer.pose, jambs)
+        cl = cfg.clearance
+        known = Obstacles(self.memory.points(), people=self.memory.people(), t=t,
+                          person_margin=cl.person, horizon=cl.horizon, growth=cl.growth)
+        known.static_margins(door, cl, self._door_radius, n, self._passage)
+        self._known = known
+        self._walkers = [(a, b) for tr, (a, b) in self.memory.assigned
+                         if tr.hits >= cfg.memory.confirm and tr.speed > WALKING]
 
     def _desired(self, traj, t: float) -> DesiredState:
         """``traj.state(t)``, kept for the snapshot of the same step."""
@@ -304,7 +381,7 @@ class DoorCrossing:
                                  @ np.array(self._measured), np.zeros(2))
         else:  # at rest (or creeping back): start at rest, along the heading
             start = None
-        if moving and self._still_clear(scan, t, door_g):
+        if moving and self._still_clear(t, door_g):
             self._kept += 1  # the current path is still free: keep it (module doc)
             self._planned_door = door_g.copy()
             return
@@ -312,8 +389,8 @@ class DoorCrossing:
         if near:
             path = self._final_approach(scan, pose_h, door_g, normal_g, start, t)
         else:
-            path = self.planner.plan(scan, pose_h, door_g, door_normal=normal_g, start=start,
-                                     t0=t)
+            path = self.planner.plan(scan, pose_h, door_g, normal_g, start, t, self._known,
+                                     self._walkers)
         self.path = path
         self.plans.append(path)
         self._planned_door = door_g.copy()
@@ -323,7 +400,7 @@ class DoorCrossing:
     def _final_approach(self, scan: Scan, pose_h, door_g, normal_g, start, t: float) -> Path:
         """Within ``stop_replanning_within`` of the door (e.g. after waiting for a person
         in it): no frontier search, the rest is straight through the doorway along its
-        normal to ``beyond`` past it, checked against the scan like the planner's splines."""
+        normal to ``beyond`` past it, tested with the swept footprint like every plan."""
         cfg = self.config
         h = pose_h[:2]
         n = np.asarray(normal_g, float)
@@ -334,73 +411,63 @@ class DoorCrossing:
         path = Path(nodes, int(np.argmin(np.hypot(*(nodes - door_g).T))), door_g.copy(), n)
         traj = build_trajectory(np.vstack([h, nodes]), cfg.limits, t0=t, start=start,
                                 heading=pose_h[2], slow_points=door_g[None, :])
-        scan_pts = self._scan_global(scan)
-        ss = np.linspace(0.0, traj.spline.x[-1], max(10, int(traj.length / 0.05)))
-        if any_within(traj.spline(ss), scan_pts, self.chair.width / 2):
-            path.blocked, path.reason = True, "doorway not clear (final approach)"
-            return path
         path.trajectory = traj
+        conflict = self.planner.test(path, t, pose_h[2], self._known)
+        if not conflict.clear:
+            path.trajectory = None
+            path.blocked = True
+            path.reason = ("a person in the doorway's way (final approach)" if conflict.person
+                           else "doorway not clear (final approach)")
         return path
 
-    def _still_clear(self, scan: Scan, t: float, door_g: np.ndarray) -> bool:
-        """Is the rest of the current trajectory still free in this scan, and the door
-        where it was planned to? Then replanning would only change a good path."""
+    def _trajectory_conflict(self, traj, t: float, horizon: float) -> Conflict:
+        """The swept-footprint test of ``traj`` from now for ``horizon`` seconds, from the
+        chair's estimated heading: people on every pose, the static points on those the
+        chair drives before its next replan, as the planner tests its plans
+        (:func:`footprint.static_reach`)."""
+        psi = float(self.localizer.pose[2])
+        poses, ts = trajectory_poses(traj, t, t + horizon, psi, self.body)
+        reach = static_reach(poses, self.body, self.localizer.door, self.planner.replan_beyond,
+                             self.planner.last_band)
+        return first_conflict_until(poses, ts, self.body, self._known, reach)
+
+    def _still_clear(self, t: float, door_g: np.ndarray) -> bool:
+        """Is the rest of the current trajectory still footprint-clear, and the door where
+        it was planned to? Then replanning would only change a good path."""
         cfg = self.config
         if not cfg.keep_clear_paths or self._planned_door is None:
             return False
         if np.hypot(*(door_g - self._planned_door)) > cfg.door_moved_tol:
             return False
         traj = self.path.trajectory
-        ts = np.arange(t, traj.t0 + traj.duration, 0.2)
-        if ts.size == 0:
-            return True
-        ahead = traj.positions(ts)
-        clear = self.chair.width / 2 + self.planner_params.margin / 2
-        return not any_within(ahead, self._scan_global(scan), clear)
+        return self._trajectory_conflict(traj, t, traj.t0 + traj.duration - t).clear
 
-    def _scan_global(self, scan: Scan) -> np.ndarray:
-        """(k, 2) laser returns in the global (SLAM) frame, placed with the pose estimate."""
-        return points_to_parent(self.localizer.pose, scan.points() + np.asarray(scan.mount))
+    def _path_obstructed(self, u: float, w: float, people: bool = True) -> bool:
+        """The look-ahead: would the footprint, moved along the measured (u, ω) for
+        ``lookahead`` seconds (0.1 s steps) from the estimated pose, break a margin of
+        the swept-footprint test (walls and jambs from the memory, people predicted)?
+        Then brake: the trajectory was tested when planned and every period since, but the
+        chair is where it is, not where it was meant to be, and people move. Without
+        ``people`` only the static memory counts (backing off: what is behind)."""
+        n = max(1, int(round(self.config.lookahead / DT)))
+        poses = motion_poses(self.localizer.pose, np.full(n, u), np.full(n, w), DT)
+        known = self._known if people else replace(self._known, people=np.zeros((0, 6)))
+        return not first_conflict(poses, known.t + DT * np.arange(n + 1), self.body,
+                                  known).clear
 
-    def _path_obstructed(self, scan: Scan, u: float, w: float) -> bool:
-        """Is a laser return inside the footprint now or where it will be in ``lookahead``?
-
-        The footprint (grown by ``footprint_margin``) is placed at the estimated pose and
-        then moved along the measured (u, ω) for ``lookahead`` seconds at 0.25 s steps. A
-        return inside means brake: the planner checked its spline on an older scan, and
-        people move.
-
-        Only the returns that could be inside are checked: a footprint moved by d and
-        turned by Δψ has no point farther from the laser than ρ + |d| + |m| |Δψ| (ρ: its
-        farthest corner from the laser, m the laser's mount, |d| ≤ |u| t, |Δψ| = |ω| t),
-        so returns beyond that range are left out without being placed.
-        """
+    def _approaching(self) -> bool:
+        """Is a tracked person within ``approach_range`` of the chair and coming closer
+        faster than ``approach_backoff``?"""
         cfg = self.config
-        mx, my = (float(v) for v in scan.mount)
-        rear, front = -self.chair.footprint[0], self.chair.footprint[1]
-        half = self.chair.width / 2 + cfg.footprint_margin
-        back, ahead = -rear - cfg.footprint_margin, front + cfg.footprint_margin
-        rho = max(math.hypot(x - mx, y - my) for x in (back, ahead) for y in (-half, half))
-        reach = rho + (abs(u) + math.hypot(mx, my) * abs(w)) * cfg.lookahead + 1e-6
-        near = np.flatnonzero(scan.ranges < reach)  # nan (dropouts) and inf compare False
-        if near.size == 0:
-            return False
-        r, a = scan.ranges[near], scan.angles[near]
-        pts = np.column_stack((r * np.cos(a) + mx, r * np.sin(a) + my))  # chair frame now
-        tau = np.arange(0.0, cfg.lookahead + 1e-9, 0.25)
-        dpsi = w * tau
-        if abs(w) > 1e-6:
-            dx, dy = u / w * np.sin(dpsi), u / w * (1 - np.cos(dpsi))
-        else:
-            dx, dy = u * tau, np.zeros_like(tau)
-        cp, sp = np.cos(dpsi)[:, None], np.sin(dpsi)[:, None]
-        qx = pts[:, 0] - dx[:, None]  # (poses, points): the points relative to each pose
-        qy = pts[:, 1] - dy[:, None]
-        along = qx * cp + qy * sp
-        across = -qx * sp + qy * cp
-        inside = (along > -rear - cfg.footprint_margin) & \
-            (along < front + cfg.footprint_margin) & (np.abs(across) < half)
-        return bool(inside.any())
+        x, y, _ = (float(v) for v in self.localizer.pose)
+        for px, py, vx, vy, r, _g in self._known.people.tolist():
+            dx, dy = x - px, y - py
+            d = math.hypot(dx, dy)
+            if d - r - self.body.reach > cfg.approach_range or d < 1e-6:
+                continue
+            if (vx * dx + vy * dy) / d > cfg.approach_backoff:
+                return True
+        return False
 
     def _confirmed(self, t: float, doors: list[Doorway]) -> bool:
         """Feed this scan's doorways to the confirmation (SLAM frame); ``False`` once the
@@ -423,6 +490,9 @@ class DoorCrossing:
         self.path = None
         self._door_normal = self._planned_door = None
         self._widths = []
+        self.memory = ObstacleMemory(self.config.memory)  # its map was in the old frame
+        self._known = Obstacles()
+        self._walkers = []
         self.phase = Phase.SEARCH
         du = self.config.stop_decel * DT
         u_last, w_last = self._last_cmd
@@ -439,9 +509,12 @@ class DoorCrossing:
         return self._command(0.0, self.config.search_turn_rate)
 
     def _wait(self, t: float, reason: str, scan: Scan | None) -> tuple[float, float]:
-        """Stop and wait: gently (``stop_decel``) for a blocked doorway, at once for an
-        obstacle in the footprint's way; back off after ``backoff_after`` s (module doc)."""
+        """Stop and wait: gently (``stop_decel``) for a blocked path, at once for an
+        obstacle in the look-ahead; back off after ``backoff_after`` s, or at once when a
+        person comes towards the chair (module doc)."""
         self.phase = Phase.WAIT
+        if reason != "backing off":
+            self.reason = reason
         urgent = reason == "obstacle ahead"
         if urgent:
             self.path = None
@@ -454,16 +527,21 @@ class DoorCrossing:
         waited = t - self.blocked_since
         du = cfg.stop_decel * DT
         u_last, w_last = self._last_cmd
-        if self._backoff_since is None and waited > cfg.backoff_after and \
-                self._backed < cfg.backoff_distance:
+        if self._backoff_since is None and self._backed < cfg.backoff_distance and (
+                waited > cfg.backoff_after or self._approaching()):
             # make room: someone may be waiting for the chair as it waits for them
             self._backoff_since = t
+            self.reason = f"{self.reason}; backing off" if self.reason else "backing off"
         if self._backoff_since is not None:
             longest = 2.0 * cfg.backoff_distance / cfg.backoff_speed
             if self._backed < cfg.backoff_distance and t - self._backoff_since < longest:
                 self._backed += abs(self._measured[0]) * DT
                 u = max(-cfg.backoff_speed, u_last - du)
-                return self._command(u, self._backoff_turn(scan, u))
+                if self._path_obstructed(min(u, -0.05), 0.0, people=False):
+                    # the memory says something is behind: the back-off ends here
+                    self._backed = cfg.backoff_distance
+                else:
+                    return self._command(u, self._backoff_turn(u))
             self._backoff_since = None  # backed off: come to rest (below), then replan
             self._backed = max(self._backed, cfg.backoff_distance)
         if urgent:
@@ -474,14 +552,14 @@ class DoorCrossing:
         w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
         return self._command(u, w)
 
-    def _backoff_turn(self, scan: Scan | None, u: float) -> float:
+    def _backoff_turn(self, u: float) -> float:
         """Yaw rate while backing off at ``u``: towards the doorway's axis.
 
         The aim is the point of the axis (SLAM estimates of the doorway and its normal)
         ``backoff_aim`` ahead of the axle's foot on it; turning to face it lines the
         chair up with the doorway — far before the doorway that is facing the doorway,
         inside it, keeping straight. The turn is taken only if the footprint, moved
-        along (u, ω) for ``lookahead`` s, stays free of the scan's returns; else 0.
+        along (u, ω) for ``lookahead`` s, passes the swept-footprint test; else 0.
         """
         if not self.started:
             return 0.0
@@ -493,7 +571,7 @@ class DoorCrossing:
         err = wrap(math.atan2(aim[1] - y, aim[0] - x) - psi)
         rate = self.config.backoff_turn_rate
         w = min(max(err, -rate), rate)
-        if w != 0.0 and scan is not None and self._path_obstructed(scan, u, w):
+        if w != 0.0 and self._path_obstructed(u, w):
             return 0.0
         return w
 

@@ -41,6 +41,8 @@ from wheelchair_twin.twin.walls import WALLS, Opening, through_door
 from wheelchair_twin.twin.walls import pieces as wall_pieces
 
 DISPOSITIONS = ("left", "middle", "right")
+#: what the people of a random room do (:func:`_random_people`)
+PERSON_KINDS = ("beside", "doorway", "across_room", "across_door", "toward")
 
 
 @dataclass(frozen=True)
@@ -210,7 +212,7 @@ class Scenario:
     door: Door | None
     room: RoomSpec | None = None  # generated room, or
     mjcf: Path | None = None  # a user room file
-    person: PersonPath | None = None
+    people: tuple[PersonPath, ...] = ()  # [person] and [[people]], walking or standing
     noise: SensorNoise = field(default_factory=SensorNoise)
     occupant_mass: float = 55.0
     chair_xml: Path | None = None
@@ -218,7 +220,18 @@ class Scenario:
     time_limit: float = 90.0
     source: str = "<scenario>"
 
+    @property
+    def person(self) -> PersonPath | None:
+        """The first person (``None`` without people): the one of a ``[person]`` table."""
+        return self.people[0] if self.people else None
+
     def with_(self, **changes) -> Scenario:
+        """A copy with ``changes``; ``person=P`` (one person, or ``None``) sets ``people``."""
+        if "person" in changes:
+            one = changes.pop("person")
+            changes["people"] = () if one is None else (one,)
+        if "people" in changes:
+            changes["people"] = tuple(changes["people"])
         return replace(self, **changes)
 
     def doorways(self) -> tuple[Door, ...]:
@@ -344,6 +357,8 @@ SCENARIO = Table(fields={
     "door": DOOR,
     "start": START,
     "person": PERSON,
+    "people": TableList(table=PERSON, default=(), max_items=20,
+                        doc="more people, one [[people]] table each (with [person]: after it)"),
     "sensor": SENSOR,
     "chair": CHAIR,
 })
@@ -408,13 +423,16 @@ def from_dict(doc: dict, source: str | Path = "<scenario>") -> Scenario:
             raise InputError(src, "start", f"the start pose must lie inside the room{frame}: "
                              f"x in (0.3, {room.width - 0.3:g}) m, y in (0.3, "
                              f"{room.depth:g}) m")
-    person = None
-    if v["person"] is not None:
-        arr = np.array(v["person"]["waypoints"], float)
+    tables = ([("person", v["person"])] if v["person"] is not None else []) + \
+        [(f"people[{i}]", d) for i, d in enumerate(v["people"])]
+    people = []
+    for where, d in tables:
+        arr = np.array(d["waypoints"], float)
         if np.any(np.diff(arr[:, 2]) < 0):
-            raise InputError(src, "person.waypoints", "the times t must not decrease")
-        person = PersonPath(arr, v["person"]["radius"])
-        _person_clear_of_chair(src, person, start)
+            raise InputError(src, f"{where}.waypoints", "the times t must not decrease")
+        person = PersonPath(arr, d["radius"])
+        _person_clear_of_chair(src, person, start, f"{where}.waypoints")
+        people.append(person)
     n = v["sensor"]
     noise = SensorNoise(range_sigma=n["range_sigma"], dropout=n["dropout"],
                         max_range=n["max_range"], beams=n["beams"], fov_deg=n["fov_deg"],
@@ -422,7 +440,8 @@ def from_dict(doc: dict, source: str | Path = "<scenario>") -> Scenario:
     c = v["chair"]
     return Scenario(
         name=v["name"] or src.stem, start=start, door=door, room=room, mjcf=mjcf_path,
-        person=person, noise=noise, occupant_mass=c["occupant_mass"], chair_xml=c["xml"],
+        people=tuple(people), noise=noise, occupant_mass=c["occupant_mass"],
+        chair_xml=c["xml"],
         seed=v["seed"], time_limit=v["time_limit"], source=str(src),
     )
 
@@ -502,19 +521,25 @@ def _door(src: Path, d: dict) -> Door:
     return Door(jambs, normal, d["wall_thickness"], "user")
 
 
-def _person_clear_of_chair(src: Path, person: PersonPath, start: np.ndarray) -> None:
-    """The person's first position must not overlap the chair's footprint at its start."""
+def _start_gap(point: np.ndarray, start: np.ndarray) -> float:
+    """Distance from ``point`` to the default chair's footprint at the pose ``start``."""
     from wheelchair_twin.twin.chair import ChairParameters
 
     p = ChairParameters()
     c, s = math.cos(start[2]), math.sin(start[2])
-    dx, dy = person.waypoints[0, :2] - start[:2]
+    dx, dy = np.asarray(point, float)[:2] - start[:2]
     fx, fy = c * dx + s * dy, -s * dx + c * dy  # in the chair frame
     ex = max(-p.rear - fx, 0.0, fx - p.front)
     ey = max(abs(fy) - p.width / 2, 0.0)
-    if math.hypot(ex, ey) <= person.radius:
-        raise InputError(src, "person.waypoints", "the person's first position overlaps the "
-                         "chair at its start pose")
+    return math.hypot(ex, ey)
+
+
+def _person_clear_of_chair(src: Path, person: PersonPath, start: np.ndarray,
+                           where: str = "person.waypoints") -> None:
+    """The person's first position must not overlap the chair's footprint at its start."""
+    if _start_gap(person.waypoints[0], start) <= person.radius:
+        raise InputError(src, where, "the person's first position overlaps the chair at its "
+                         "start pose")
 
 
 # --------------------------------------------------------------------------- random rooms
@@ -531,15 +556,21 @@ def random_scenario(
     noise: SensorNoise | None = None,
     occupant_mass: float | tuple[float, float] = 55.0,
     clutter: Clutter | None = None,
+    people: int | tuple[int, int] = 0,
+    people_kinds: tuple[str, ...] = PERSON_KINDS,
 ) -> Scenario:
-    """A seeded random room with a doorway (or none), start pose, maybe a person, maybe
+    """A seeded random room with a doorway (or none), start pose, maybe people, maybe
     clutter (:mod:`twin.clutter`: furniture, recesses, wide alcoves, thick walls, a second
     doorway, the room turned).
 
     The start is ``start_distance`` from the door's midpoint (axle centre), the heading is
-    within ``±heading_offset`` of the bearing to the door; rooms are sized to fit. The
-    clutter comes from a stream of its own: the room, doorway, start and person of a seed
-    are the same with clutter or without (the room turned with it, when it turns).
+    within ``±heading_offset`` of the bearing to the door; rooms are sized to fit.
+    ``person_probability`` is the chance of the doorway-crossing person of the first
+    sweeps; ``people`` (a count or a [low, high] range, uniform) adds that many people of
+    ``people_kinds`` (:func:`_random_people`). People and clutter each come from a stream
+    of their own: the room, doorway, start and first person of a seed are the same with
+    them or without (turned with the room, when it turns). People are placed without
+    regard to furniture.
     """
     rng = np.random.default_rng(seed)
     lo, hi = (door_width, door_width) if np.isscalar(door_width) else door_width
@@ -566,18 +597,19 @@ def random_scenario(
         if _footprint_inside(pos, psi, width, depth, dr):
             break
         psi = bearing + float(rng.uniform(-heading_offset, heading_offset))
-    person = None
+    crowd = []
     if door and rng.uniform() < person_probability:
-        person = _random_person(rng, dr)
+        crowd.append(_random_person(rng, dr))
     mass = occupant_mass if np.isscalar(occupant_mass) else float(rng.uniform(*occupant_mass))
     start = np.array([pos[0], pos[1], psi])
+    if door:
+        crowd += _random_people(seed, people, people_kinds, spec, dr, start)
     if clutter is not None and clutter.any:
-        spec, start, person = _cluttered(seed, clutter, spec, start, person,
-                                         (lo, hi), door)
+        spec, start, crowd = _cluttered(seed, clutter, spec, start, crowd, (lo, hi), door)
         dr = spec.door() if door else dr
     return Scenario(
         name=f"random-{seed}", start=start,
-        door=dr if door else None, room=spec, person=person,
+        door=dr if door else None, room=spec, people=tuple(crowd),
         noise=noise or SensorNoise(), occupant_mass=float(mass), seed=seed,
         source=f"random_scenario({seed})",
     )
@@ -601,10 +633,10 @@ def _footprint_inside(pos: np.ndarray, psi: float, width: float, depth: float,
 
 
 def _cluttered(seed: int, clutter: Clutter, spec: RoomSpec, start: np.ndarray,
-               person: PersonPath | None, door_widths: tuple[float, float], door: bool) \
-        -> tuple[RoomSpec, np.ndarray, PersonPath | None]:
+               people: list[PersonPath], door_widths: tuple[float, float], door: bool) \
+        -> tuple[RoomSpec, np.ndarray, list[PersonPath]]:
     """``spec`` with clutter drawn from the seed's clutter stream, and the start and the
-    person turned with the room (all drawn in the room's frame)."""
+    people turned with the room (all drawn in the room's frame)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
     layout = Layout(spec.width, spec.depth, spec.wall_thickness,
                     spec.door_span() if door else None, start, door_widths)
@@ -617,19 +649,19 @@ def _cluttered(seed: int, clutter: Clutter, spec: RoomSpec, start: np.ndarray,
         # the heading as radians(a value in degrees), which a scenario file gives exactly
         psi = math.radians(math.degrees(math.remainder(start[2] + spec.rotation, 2 * math.pi)))
         start = np.array([*spec.to_world(start[:2]), psi])
-        if person is not None:
-            w = person.waypoints
-            person = replace(person, waypoints=np.column_stack((spec.to_world(w[:, :2]),
-                                                                w[:, 2])))
-    return spec, start, person
+        people = [replace(p, waypoints=np.column_stack((spec.to_world(p.waypoints[:, :2]),
+                                                        p.waypoints[:, 2])))
+                  for p in people]
+    return spec, start, people
 
 
-def _random_person(rng: np.random.Generator, door: Door) -> PersonPath:
+def _random_person(rng: np.random.Generator, door: Door,
+                   pause: tuple[float, float] = (0.0, 6.0)) -> PersonPath:
     """A person crossing in front of or through the doorway, pausing for a while."""
     mid = door.midpoint
     side = rng.choice([-1.0, 1.0])
     t0 = float(rng.uniform(0.0, 8.0))
-    pause = float(rng.uniform(0.0, 6.0))
+    pause = float(rng.uniform(*pause))
     beyond = mid + door.normal * float(rng.uniform(0.6, 1.5))
     start = beyond + np.array([side * 2.0, 0.0])
     stand = mid + door.normal * float(rng.uniform(-0.1, 0.4))
@@ -639,3 +671,90 @@ def _random_person(rng: np.random.Generator, door: Door) -> PersonPath:
         [*beyond, t0 + 5.0 + pause], [*away, t0 + 7.0 + pause],
     ]
     return PersonPath(np.array(wps), 0.22)
+
+
+def _random_people(seed: int, count: int | tuple[int, int], kinds: tuple[str, ...],
+                   room: RoomSpec, door: Door, start: np.ndarray) -> list[PersonPath]:
+    """People of a random room, from their own stream of ``seed``. Each is one of
+
+    ``beside``       stands beside the straight line from the start to the doorway
+                     (0.6–1.1 m off it, 35–75 % of the way), there from the start or
+                     walking there to arrive within 1–4 s; stays;
+    ``doorway``      walks into the doorway and stands in it for 0–10 s, then walks on
+                     (:func:`_random_person`);
+    ``across_room``  walks across the room through the chair's approach, wall to wall,
+                     at 0.7–1.2 m/s, setting off within 0–10 s;
+    ``across_door``  walks across just before or beyond the doorway, likewise;
+    ``toward``       comes through the doorway (or from in front of it) towards the
+                     chair, passes 0.9–1.3 m beside its start and walks on to the back
+                     of the room, setting off within 0–8 s.
+
+    Every position lies inside the rooms, 0.3 m from their walls; none overlaps the
+    chair's start footprint (at least the radius + 0.3 m from it).
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x9E0913]))
+    lo, hi = (count, count) if np.isscalar(count) else count
+    n = int(rng.integers(int(lo), int(hi) + 1))
+    W, D, B, t = room.width, room.depth, room.beyond, room.wall_thickness
+    S, M = np.asarray(start[:2], float), door.midpoint
+    u = (M - S) / max(float(np.hypot(*(M - S))), 1e-9)
+    across = np.array([-u[1], u[0]])
+
+    def inside(p, beyond=False):
+        y0, y1 = (D + t + 0.3, D + t + B - 0.3) if beyond else (0.3, D - 0.3)
+        return np.array([min(max(p[0], 0.3), W - 0.3), min(max(p[1], y0), y1)])
+
+    def walk(points, t0, speed):
+        """Waypoints through ``points`` from ``t0`` at ``speed`` (standing there before)."""
+        rows, tt = [[*points[0], 0.0], [*points[0], t0]], t0
+        for a, b in zip(points[:-1], points[1:], strict=True):
+            tt += float(np.hypot(*(b - a))) / speed
+            rows.append([*b, tt])
+        return np.array(rows)
+
+    out: list[PersonPath] = []
+    for _ in range(n):
+        kind = str(rng.choice(list(kinds)))
+        r = 0.22
+        for _try in range(20):
+            side = float(rng.choice([-1.0, 1.0]))
+            speed = float(rng.uniform(0.7, 1.2))
+            if kind == "beside":
+                stand = inside(S + rng.uniform(0.35, 0.75) * (M - S)
+                               + side * rng.uniform(0.6, 1.1) * across)
+                if rng.uniform() < 0.5:
+                    wps = np.array([[*stand, 0.0], [*stand, 3600.0]])
+                else:
+                    come = inside(stand + side * 1.5 * across)
+                    arrive = float(rng.uniform(1.0, 4.0))
+                    wps = np.array([[*come, 0.0], [*stand, arrive], [*stand, 3600.0]])
+            elif kind == "doorway":
+                wps = _random_person(rng, door, pause=(0.0, 10.0)).waypoints
+                wps[:, 0] = np.clip(wps[:, 0], 0.3, W - 0.3)
+            elif kind == "across_room":
+                y = S[1] + rng.uniform(0.3, 0.8) * (M[1] - S[1])
+                a, b = inside([0.0, y]), inside([W, y])
+                a, b = (a, b) if side > 0 else (b, a)
+                wps = walk([a, b], float(rng.uniform(0.0, 10.0)), speed)
+            elif kind == "across_door":
+                if rng.uniform() < 0.5:
+                    y, far = D + t + rng.uniform(0.5, 1.5), True
+                else:
+                    y, far = D - rng.uniform(0.6, 1.2), False
+                a, b = inside([0.0, y], far), inside([W, y], far)
+                a, b = (a, b) if side > 0 else (b, a)
+                wps = walk([a, b], float(rng.uniform(0.0, 12.0)), speed)
+            else:  # toward
+                if rng.uniform() < 0.5:
+                    points = [inside(M + door.normal * rng.uniform(1.0, 2.0), True), M.copy()]
+                else:
+                    points = [inside(M - door.normal * 0.8)]
+                points += [inside(S + side * rng.uniform(0.9, 1.3) * across),
+                           inside(S - 1.5 * u + side * 1.1 * across)]
+                wps = walk(points, float(rng.uniform(0.0, 8.0)), speed)
+            if all(_start_gap(w, start) > r + 0.3 for w in wps[:1]) and \
+                    _start_gap(wps[-1], start) > r + 0.3 and \
+                    (kind != "beside" or _start_gap(wps[-1], start) > r + 0.5):
+                out.append(PersonPath(wps, r))
+                break
+    return out

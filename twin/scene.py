@@ -96,15 +96,16 @@ def build(scenario: Scenario) -> SceneModel:
     else:
         obstacles = _generate_room(spec, scenario.room)
     people = []
-    if scenario.person is not None:
-        p0 = scenario.person.position(0.0)
-        body = spec.worldbody.add_body(name="person", mocap=True, pos=[p0[0], p0[1], 0.0])
-        r = scenario.person.radius
-        body.add_geom(name="person", type=_G.mjGEOM_CAPSULE, size=[r, 0.8, 0.0],
+    for i, person in enumerate(scenario.people):
+        name = "person" if i == 0 else f"person_{i}"  # the first keeps its old name
+        p0 = person.position(0.0)
+        body = spec.worldbody.add_body(name=name, mocap=True, pos=[p0[0], p0[1], 0.0])
+        r = person.radius
+        body.add_geom(name=name, type=_G.mjGEOM_CAPSULE, size=[r, 0.8, 0.0],
                       pos=[0.0, 0.0, 0.85 + r], rgba=PERSON_RGBA, group=1, contype=3,
                       conaffinity=3)
-        obstacles.append("person")
-        people.append("person")
+        obstacles.append(name)
+        people.append(name)
     return SceneModel(spec, obstacles, people)
 
 

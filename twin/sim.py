@@ -161,7 +161,7 @@ class Twin:
         touching: set[str] = set()
         chunks = self._steps_per_period // CHUNK_STEPS
         near = self._near_obstacle()
-        if near or self.scenario.person is not None:
+        if near or self.scenario.people:
             for c in range(chunks):
                 self._place_people(d.time)
                 if c == chunks - 1:
@@ -361,15 +361,15 @@ class Twin:
         return self.data.qvel[a:a + 2].copy()
 
     def _place_people(self, t: float) -> None:
-        """Move the person towards where its path says it is at ``t``, at walking pace
+        """Move each person towards where its path says it is at ``t``, at walking pace
         (at most ``PERSON_SPEED``), except that it does not step closer than
         ``PERSON_YIELD`` to the chair's outline: people wait for a wheelchair rather
         than walk into it. Its clock runs on while it waits, so a pause in its path ends
-        on time and it goes on from where it stood."""
-        person = self.scenario.person
-        if person is None:
-            return
-        pos = self.data.mocap_pos[self._person_mocap[0]]
+        on time and it goes on from where it stood. People walk through one another."""
+        for person, mocap in zip(self.scenario.people, self._person_mocap, strict=True):
+            self._place_person(person, self.data.mocap_pos[mocap], t)
+
+    def _place_person(self, person, pos: np.ndarray, t: float) -> None:
         target = person.position(t)
         if t <= 0.0:
             pos[:2] = target

@@ -59,6 +59,9 @@ class Metrics:
     doorway_width_m: float = math.nan
     doorway_estimate_xy: list[float] | None = None
     doorway_estimate_width_m: float = math.nan
+    person_clearance_m: list[float] = field(default_factory=list)  # per person, closest
+    min_person_clearance_m: float = math.inf  # the least of those (inf: no people)
+    wait_s: float = 0.0  # time spent in the wait phase
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -103,13 +106,43 @@ def judged_door(samples: list[Sample], doorways, outlines: dict[str, np.ndarray]
     return min(doorways, key=rank)
 
 
+def footprint_gap(axle: np.ndarray, rear: float, front: float, width: float,
+                  point: np.ndarray) -> float:
+    """Distance from ``point`` to the footprint rectangle at ``axle`` (negative inside)."""
+    x, y, psi = (float(v) for v in axle)
+    c, s = math.cos(psi), math.sin(psi)
+    dx, dy = float(point[0]) - x, float(point[1]) - y
+    lx, ly = c * dx + s * dy, -s * dx + c * dy
+    ex = abs(lx - 0.5 * (front - rear)) - 0.5 * (front + rear)
+    ey = abs(ly) - 0.5 * width
+    return math.hypot(ex, ey) if ex > 0 and ey > 0 else max(ex, ey)
+
+
+def closest_approaches(samples: list[Sample], chair, radii) -> list[tuple[int, float]]:
+    """For each person (``radii``: their radii, in the order of ``Sample.person``): the
+    index of the sample where the true footprint came closest to them and that clearance
+    (m; footprint to the person's outline, ≤ 0 on contact)."""
+    rear, front = -chair.footprint[0], chair.footprint[1]
+    out = []
+    for i, r in enumerate(radii):
+        best, at = math.inf, -1
+        for k, s in enumerate(samples):
+            if len(s.person) > i:
+                g = footprint_gap(s.axle, rear, front, chair.width, s.person[i]) - r
+                if g < best:
+                    best, at = g, k
+        out.append((at, best))
+    return out
+
+
 def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.ndarray,
             frame: np.ndarray | None, dt: float = 0.1, beyond_limit: float = 1.5,
-            estimate: tuple[np.ndarray, float] | None = None) -> Metrics:
+            estimate: tuple[np.ndarray, float] | None = None, person_radii=()) -> Metrics:
     """Judge a run. ``door`` is the true doorway it is judged against (:func:`judged_door`;
     metrics only), ``chair`` the :class:`twin.sim.ChairGeometry`, ``frame`` the true axle
     pose at door detection, ``estimate`` the pipeline's doorway (midpoint in its global
-    frame, width) that ``frame`` places in the world for the report."""
+    frame, width) that ``frame`` places in the world for the report, ``person_radii`` the
+    radii of the scenario's people."""
     t = np.array([s.t for s in samples])
     contacts = sorted({c for s in samples for c in s.contacts})
     clearance = min((s.clearance for s in samples), default=math.inf)
@@ -155,6 +188,7 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
                 if (s.h - door.jambs[0]) @ door.normal >= 0.0:
                     err_at_door = float(np.hypot(*e[:2]))
                     head_at_door = math.degrees(abs(e[2]))
+    near_people = [g for _, g in closest_approaches(samples, chair, person_radii)]
     return Metrics(
         crossed=crossed and not contacts, collision=bool(contacts),
         blocked=result == "blocked", result=result,
@@ -171,6 +205,9 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
         doorway_estimate_xy=_in_world(frame, estimate[0]) if (
             estimate is not None and frame is not None) else None,
         doorway_estimate_width_m=float(estimate[1]) if estimate is not None else math.nan,
+        person_clearance_m=[float(g) for g in near_people],
+        min_person_clearance_m=float(min(near_people, default=math.inf)),
+        wait_s=float(dt * sum(1 for s in samples if s.phase == "wait")),
     )
 
 

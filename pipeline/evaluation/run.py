@@ -36,6 +36,7 @@ class RunResult:
     walls: list[np.ndarray]  # true obstacle outlines (world) at the laser's height
     policy: object = None  # the policy that drove
     door: object = None  # the true doorway the run was judged against (twin.scenario.Door)
+    chair: object = None  # the twin's chair (twin.sim.ChairGeometry): the true footprint
 
 
 class Episode:
@@ -143,7 +144,8 @@ class Episode:
         door = self.judged_door() if door is None else door
         return compute(self.samples, door, self.twin.chair, result=result,
                        theta_hat=np.asarray(theta_hat, float), frame=self.frame, dt=DT,
-                       estimate=estimate)
+                       estimate=estimate,
+                       person_radii=[p.radius for p in self.scenario.people])
 
 
 def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None = None,
@@ -199,4 +201,4 @@ def run_scenario(scenario, *, seed: int | None = None, config: LoopConfig | None
     if progress is not None:
         progress(1.0)
     return RunResult(metrics, ep.samples, ep.snapshots, pipe, ep.frame, scenario,
-                     list(tw.obstacle_sections().values()), pol, door)
+                     list(tw.obstacle_sections().values()), pol, door, tw.chair)

@@ -49,10 +49,10 @@ def scenario_toml(sc) -> str:
                   f"width = {o.width!r}", f"depth = {o.depth!r}"]
     lines += ["", "[start]", f"x = {float(sc.start[0])!r}",
               f"y = {float(sc.start[1])!r}", f"psi_deg = {_deg_exact(float(sc.start[2]))!r}"]
-    if sc.person is not None:
+    for person in sc.people:
         wps = ", ".join("[" + ", ".join(repr(float(x)) for x in w) + "]"
-                        for w in sc.person.waypoints)
-        lines += ["", "[person]", f"waypoints = [{wps}]", f"radius = {sc.person.radius!r}"]
+                        for w in person.waypoints)
+        lines += ["", "[[people]]", f"waypoints = [{wps}]", f"radius = {person.radius!r}"]
     n = sc.noise
     lines += ["", "[sensor]", f"range_sigma = {n.range_sigma!r}", f"dropout = {n.dropout!r}",
               f"max_range = {n.max_range!r}", f"beams = {n.beams}", f"fov_deg = {n.fov_deg!r}",

@@ -6,9 +6,13 @@ generated room or a user's file, of any shape — as the laser's plane cuts it
 judged on; the SLAM's map in the world frame — walls from the secondary map of segment
 endpoints, corners, the doorway with its 2-σ covariance ellipse — the planned nodes and
 spline of every plan (the last one bold), the estimated and the true path of the axle
-centre, and the person's track. The SLAM's global frame is placed in the world with the
-true pose at the instant the door was first detected (as the frames are defined, paper
-§II-D); nothing here feeds back into the run.
+centre, each person's track, and for each person the chair's true footprint at its
+closest approach to them with the person where they stood at that instant (with the
+clearance). Beside it, the time series a control paper prints: the tracking error
+‖h_d − ĥ‖, the speed u, the switching mode Con, V_eT = e_Tᵀ P e_T and θ̂1…θ̂6 (each over
+its initial value). The SLAM's global frame is placed in the world with the true pose at
+the instant the door was first detected (as the frames are defined, paper §II-D);
+nothing here feeds back into the run.
 """
 
 from __future__ import annotations
@@ -38,7 +42,10 @@ def plot_run(result, path: str | Path) -> Path:
 
     from wheelchair_twin.twin.atomic import atomic_write
 
-    fig, ax = plt.subplots(figsize=(8, 8), dpi=110)
+    fig = plt.figure(figsize=(14, 8), dpi=110)
+    grid = fig.add_gridspec(5, 2, width_ratios=(1.25, 1.0), hspace=0.35, wspace=0.18)
+    ax = fig.add_subplot(grid[:, 0])
+    _series(result, [fig.add_subplot(grid[i, 1]) for i in range(5)])
     for poly in result.walls:
         ax.fill(poly[:, 0], poly[:, 1], color="0.75", zorder=1)
     true_xy = np.array([s.axle[:2] for s in result.samples])
@@ -86,10 +93,7 @@ def plot_run(result, path: str | Path) -> Path:
         ax.plot(ell[:, 0], ell[:, 1], color="tab:purple", lw=1.5, zorder=7)
         ax.plot(*dw, "*", color="tab:purple", ms=12, zorder=7,
                 label="doorway (2σ)")
-    people = np.array([s.person[0] for s in result.samples if len(s.person)])
-    if len(people):
-        ax.plot(people[:, 0], people[:, 1], ":", color="tab:orange", lw=2,
-                label="person", zorder=4)
+    _people(ax, result)
     sc = result.scenario
     door = getattr(result, "door", None) or sc.door  # the doorway the run was judged on
     if door is not None:
@@ -107,3 +111,73 @@ def plot_run(result, path: str | Path) -> Path:
         fig.savefig(fh, format="png", bbox_inches="tight")
     plt.close(fig)
     return Path(path)
+
+
+def _people(ax, result) -> None:
+    """Each person's track, and the footprint at the chair's closest approach to them."""
+    from wheelchair_twin.pipeline.evaluation.metrics import closest_approaches, footprint_corners
+
+    sc, samples = result.scenario, result.samples
+    chair = _chair(result)
+    radii = [p.radius for p in sc.people]
+    rear, front = -chair.footprint[0], chair.footprint[1]
+    for i, (k, gap) in enumerate(closest_approaches(samples, chair, radii)):
+        track = np.array([s.person[i] for s in samples if len(s.person) > i])
+        if not len(track) or k < 0:
+            continue
+        ax.plot(track[:, 0], track[:, 1], ":", color="tab:orange", lw=2, zorder=4,
+                label="people" if i == 0 else None)
+        fp = footprint_corners(samples[k].axle, rear, front, chair.width)
+        ax.fill(fp[:, 0], fp[:, 1], color="tab:green", alpha=0.25, zorder=5)
+        ax.plot(*np.vstack([fp, fp[:1]]).T, color="tab:green", lw=1.2, zorder=5,
+                label="footprint at closest approach" if i == 0 else None)
+        p = samples[k].person[i]
+        a = np.linspace(0, 2 * np.pi, 48)
+        ax.fill(p[0] + radii[i] * np.cos(a), p[1] + radii[i] * np.sin(a),
+                color="tab:orange", alpha=0.6, zorder=5)
+        ax.annotate(f"{gap:.2f} m, t = {samples[k].t:.1f} s", p, xytext=(6, 6),
+                    textcoords="offset points", fontsize=7, color="tab:orange")
+
+
+def _chair(result):
+    """The chair of the run: the twin's (its true build), else the pipeline's."""
+    chair = getattr(result, "chair", None)
+    return chair if chair is not None else result.pipeline.chair
+
+
+def _series(result, axes) -> None:
+    """Tracking error, speed, Con, V_eT and θ̂ / θ̂0 over time (module doc); a policy
+    without snapshots has no V_eT or θ̂ (their panels stay empty)."""
+    samples = result.samples
+    snaps = [sn for sn in result.snapshots if sn is not None]
+    t = np.array([s.t for s in samples])
+    a = (result.pipeline.chair if result.pipeline is not None else _chair(result)).control_point
+    err = np.full(len(samples), np.nan)
+    for k, s in enumerate(samples):
+        if s.h_d is not None and s.est_axle is not None:
+            x, y, psi = s.est_axle
+            err[k] = math.hypot(s.h_d[0] - x - a * math.cos(psi), s.h_d[1] - y - a * math.sin(psi))
+    V = np.array([sn.V if sn is not None else np.nan for sn in result.snapshots])
+    rows = [(err, "‖h_d − ĥ‖ (m)"), (np.array([s.u for s in samples]), "u (m/s)"),
+            (np.array([s.mode if s.phase == "track" else np.nan for s in samples]), "Con"),
+            (V, "V_eT")]
+    for axis, (y, label) in zip(axes[:4], rows, strict=True):
+        axis.plot(t, y, lw=1.0, drawstyle="steps-post" if label == "Con" else "default")
+        axis.set_ylabel(label, fontsize=8)
+        axis.grid(alpha=0.3)
+        axis.tick_params(labelsize=7, labelbottom=False)
+    axes[2].set_yticks([1, 2, 3])
+    if np.isfinite(V).any() and np.nanmax(V) > 0:
+        axes[3].set_yscale("log")
+    if snaps:
+        ts = np.array([s.t for s, sn in zip(samples, result.snapshots, strict=True)
+                       if sn is not None])
+        theta = np.array([sn.theta_hat for sn in snaps])
+        base = np.where(np.abs(theta[0]) > 1e-12, theta[0], 1.0)
+        for i in range(theta.shape[1]):
+            axes[4].plot(ts, theta[:, i] / base[i], lw=1.0, label=f"θ̂{i + 1}")
+        axes[4].legend(fontsize=6, ncol=6, loc="upper left")
+    axes[4].set_ylabel("θ̂ / θ̂0", fontsize=8)
+    axes[4].set_xlabel("t (s)", fontsize=8)
+    axes[4].grid(alpha=0.3)
+    axes[4].tick_params(labelsize=7)

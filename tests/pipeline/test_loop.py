@@ -227,23 +227,31 @@ waypoints = [[3.5, 6.2, 0.0], [2.0, 5.3, 3.0], [2.0, 5.3, 13.0], [0.5, 6.5, 17.0
     assert math.isclose(sc.person.position(8.0)[1], 5.3)
 
 
-def test_chair_nosed_into_the_side_wall_backs_off_and_crosses():
-    """Random room 195 (of the tuning set): a 0.81 m door abutting the side wall. The
-    chair noses into the wall next to the door and alternates between tracking and
-    braking; the blockage clock runs on through those bursts, so it backs off, turning
-    towards the door, and crosses (before: a 90 s timeout)."""
+def test_a_door_abutting_the_side_wall_is_approached_clear_of_the_wall():
+    """Random room 195 (of the tuning set): a 0.81 m door abutting the side wall, 9.5 cm
+    each side of the 0.62 m chair. The side wall runs beside the whole straight
+    approach, as near as the jambs; the swept-footprint test holds it to the jamb
+    margin over the doorway's passage (footprint.passage_depth), so the first plan
+    passes and the chair crosses without ever stopping — neither nosing into the wall
+    (which once took a back-off, turning towards the door) nor waiting for a plan that
+    keeps the wall margin from a wall the doorway itself comes nearer than."""
     from wheelchair_twin.twin.scenario import random_scenario
 
     r = run_scenario(random_scenario(195, person_probability=1 / 3), seed=195)
     assert r.metrics.crossed and not r.metrics.collision, r.metrics.result
-    backing = [s for s in r.samples if s.u_ref < 0]
-    assert backing and any(abs(s.w_ref) > 0.05 for s in backing)
+    assert not [s.t for s in r.samples if s.phase == "wait"]
+    assert r.metrics.min_clearance_m > 0.02  # the jamb margin, in the twin's truth
 
 
 def _backing(r):
     return [s for s in r.samples if s.u_ref < 0 and s.phase == "wait"]
 
 
+@pytest.mark.xfail(strict=True, reason="issue 13: the chair now crosses room 1236, but its "
+                   "swept-footprint test stops it before the doorway (h 0.4 m before the "
+                   "door line, 0.13 rad off its axis), so the back-off is not inside the "
+                   "doorway and turns towards the axis as designed; the case this test "
+                   "describes needs another room")
 def test_backing_off_inside_a_doorway_keeps_straight_and_crosses():
     """Random room 1236: the chair is in the doorway when a person crossing beyond it
     stops, waiting for the chair (people keep 15 cm from it), and the chair waits for the

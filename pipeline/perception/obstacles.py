@@ -1,0 +1,356 @@
+"""Memory of what the laser no longer sees, and the people it sees move.
+
+The laser sits ahead of the axle and sees the front half-plane (paper §II-A: 181 beams
+over 180°); the jambs of a doorway, a person the chair passes, the wall it backs towards
+are behind the fan when they matter. Two pieces keep them, both in the SLAM (global)
+frame, fed one scan and the pose estimate at a time:
+
+**Static memory** — the *obstacle layer* of ROS ``costmap_2d`` (marking and clearing), on
+a sparse grid. Each return marks its 5 cm cell (the cell keeps the mean of its hits, so
+the memory is as precise as the returns, not as the cells); a cell's evidence rises by
+one per hit up to ``max_evidence``. Clearing is costmap's ray tracing done backwards:
+every remembered cell inside the fan is projected into the scan, and if the beams at its
+bearing (it and its two neighbours) all reach ``clear_tol`` beyond it, the laser looks
+through it and its evidence drops by ``clear_step``; a cell at zero is forgotten, and so
+is one farther than ``keep_radius`` from the chair (a rolling window). Cells behind the
+fan are neither marked nor cleared: they are the memory. A cell counts as an obstacle
+once it has ``occupied`` hits or was hit in this scan; a person walking by marks each
+cell once or twice and leaves no trail, one standing still is remembered like a wall.
+
+**People** — detection and tracking of moving objects (DATMO) as in laser people
+trackers: the scan is cut into clusters where neighbouring ranges jump by more than
+``blob_gap``; a cluster at most ``blob_max`` across that stands in front of both its
+neighbours is a *blob* (a person, or a pole: both get the person margin). A blob's
+centre is the mean of its points pushed back by 0.6 of its radius (the visible arc of a
+cylinder). A cluster whose points lie within ``straight`` of one line is a piece of wall
+(a person's outline is an arc: 0.22 m across, its middle bulges 5–10 cm), and one at a
+jamb of the doorway (the loop gives their estimates) is the jamb. Each track is a
+constant-velocity Kalman filter (state x, y, vx, vy; white acceleration of density
+``accel_sigma``²); blobs are given to the predicted tracks by
+global nearest neighbour within ``gate``; a blob no track takes starts a tentative track,
+confirmed after ``confirm`` hits (a cluster cut by the edge of the fan starts none: the
+end of a wall seen sideways looks like one). A track no blob takes is *contradicted* if the laser
+sees through the place it predicts (then it is dropped after ``miss_limit`` such scans)
+and *unseen* otherwise (behind the fan or occluded): it coasts with its velocity decaying
+(time constant ``coast_tau``) and fades after ``fade_unseen`` s. The returns of a blob
+whose track moves faster than ``moving_speed`` are not marked in the static memory: the
+track, predicted along its velocity, stands for them.
+
+Nothing here reads ground truth: the inputs are the scan and the pose estimate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wheelchair_twin.twin.observation import Scan
+
+
+@dataclass(frozen=True)
+class MemoryParams:
+    """Parameters of :class:`ObstacleMemory` (SI units; module doc)."""
+
+    cell: float = 0.05
+    keep_radius: float = 8.0
+    max_evidence: int = 8
+    occupied: int = 2
+    clear_step: int = 2
+    clear_tol: float = 0.12
+    blob_gap: float = 0.2
+    blob_max: float = 0.8
+    gate: float = 0.7
+    accel_sigma: float = 0.5
+    meas_sigma: float = 0.05
+    confirm: int = 3
+    miss_limit: int = 2
+    coast_tau: float = 1.0
+    fade_unseen: float = 6.0
+    moving_speed: float = 0.25
+    straight: float = 0.025
+
+
+@dataclass
+class Track:
+    """One tracked blob: Kalman state (x, y, vx, vy) and covariance, global frame."""
+
+    x: np.ndarray
+    P: np.ndarray
+    radius: float
+    t: float  # time of the state
+    hits: int = 1
+    misses: int = 0
+    seen: float = 0.0  # last time a blob was assigned
+
+    @property
+    def speed(self) -> float:
+        return float(math.hypot(self.x[2], self.x[3]))
+
+
+@dataclass
+class ObstacleMemory:
+    """Static memory and people tracks (module doc); ``update(scan, pose)`` each scan."""
+
+    params: MemoryParams = field(default_factory=MemoryParams)
+
+    def __post_init__(self) -> None:
+        self.keys = np.zeros(0, np.int64)  # sorted cell keys
+        self.sums = np.zeros((0, 2))  # sum of the hits' positions per cell
+        self.count = np.zeros(0)  # hits per cell (for the mean)
+        self.evidence = np.zeros(0, np.int64)
+        self.fresh = np.zeros(0, bool)  # hit by the latest scan
+        self.tracks: list[Track] = []
+        self.assigned: list[tuple[Track, tuple[int, int]]] = []  # (track, its blob's beams)
+        self.t = 0.0
+        self.exclude: list[tuple[float, float, float]] = []  # (x, y, r): no people here
+
+    # ---------------------------------------------------------------- queries
+    def points(self) -> np.ndarray:
+        """(m, 2) mean points of the cells that count as obstacles (module doc)."""
+        ok = (self.evidence >= self.params.occupied) | self.fresh
+        return self.sums[ok] / self.count[ok, None]
+
+    def people(self, confirmed: bool = True) -> np.ndarray:
+        """(n, 6) tracks as (x, y, vx, vy, radius, σ_v) at the latest scan's time: the
+        radius grown by the position's 1-σ, σ_v the velocity's 1-σ (m/s); a track
+        slower than ``moving_speed`` stands (velocity and σ_v 0: what the filter has
+        is noise, and replanning every period answers a person who sets off)."""
+        p = self.params
+        rows = [(t.x[0], t.x[1], *((t.x[2], t.x[3], math.sqrt(max(t.P[2, 2], t.P[3, 3])))
+                                   if t.speed > p.moving_speed else (0.0, 0.0, 0.0)),
+                 t.radius + math.sqrt(max(t.P[0, 0], t.P[1, 1])))
+                for t in self.tracks if t.hits >= p.confirm or not confirmed]
+        rows = [(x, y, vx, vy, r, g) for x, y, vx, vy, g, r in rows]
+        return np.array(rows, float).reshape(-1, 6)
+
+    # ---------------------------------------------------------------- the update
+    def update(self, scan: Scan, pose: np.ndarray,
+               exclude: list[tuple[float, float, float]] = ()) -> None:
+        """Fold one scan taken at the axle pose ``pose`` (x, y, ψ; global) in. No blob
+        is taken within r of any (x, y, r) of ``exclude`` (the doorway's jambs: known
+        features of the SLAM state)."""
+        self.exclude = list(exclude)
+        t = float(scan.t)
+        dt = t - self.t if self.tracks else 0.0
+        self.t = t
+        x, y, psi = (float(v) for v in pose)
+        c, s = math.cos(psi), math.sin(psi)
+        mx, my = (float(v) for v in scan.mount)
+        ox, oy = x + c * mx - s * my, y + s * mx + c * my  # laser origin, global
+        r = np.asarray(scan.ranges, float)
+        ang = np.asarray(scan.angles, float)
+        finite = np.isfinite(r)
+        rf = np.where(finite, r, 0.0)  # no-returns (inf, nan) placed at the laser, unused
+        gx = ox + rf * np.cos(ang + psi)
+        gy = oy + rf * np.sin(ang + psi)
+
+        blobs = self._blobs(r, finite, gx, gy, ox, oy)
+        moving_beams = self._track(blobs, r, ang, psi, ox, oy, t, dt, scan)
+        mark = finite & ~moving_beams
+        self._clear(r, ang, psi, ox, oy, scan)
+        self._mark(gx[mark], gy[mark])
+        self._forget(x, y)
+
+    # ---------------------------------------------------------------- static memory
+    def _mark(self, gx: np.ndarray, gy: np.ndarray) -> None:
+        p = self.params
+        self.fresh[:] = False
+        if gx.size == 0:
+            return
+        ix = np.floor(gx / p.cell).astype(np.int64)
+        iy = np.floor(gy / p.cell).astype(np.int64)
+        keys = (ix << 32) + (iy & 0xFFFFFFFF)
+        uk, inv = np.unique(keys, return_inverse=True)
+        sx = np.bincount(inv, gx, uk.size)
+        sy = np.bincount(inv, gy, uk.size)
+        n = np.bincount(inv, None, uk.size)
+        pos = np.searchsorted(self.keys, uk)
+        pos_c = np.minimum(pos, max(self.keys.size - 1, 0))
+        old = (self.keys.size > 0) & (self.keys[pos_c] == uk) if self.keys.size else \
+            np.zeros(uk.size, bool)
+        i = pos_c[old]
+        self.sums[i, 0] += sx[old]
+        self.sums[i, 1] += sy[old]
+        self.count[i] += n[old]
+        self.evidence[i] = np.minimum(self.evidence[i] + 1, p.max_evidence)
+        self.fresh[i] = True
+        new = ~old
+        if new.any():
+            at = pos[new]
+            self.keys = np.insert(self.keys, at, uk[new])
+            self.sums = np.insert(self.sums, at, np.column_stack((sx[new], sy[new])), axis=0)
+            self.count = np.insert(self.count, at, n[new])
+            self.evidence = np.insert(self.evidence, at, 1)
+            self.fresh = np.insert(self.fresh, at, True)
+
+    def _clear(self, r, ang, psi, ox, oy, scan: Scan) -> None:
+        p = self.params
+        if self.keys.size == 0 or r.size < 3:
+            return
+        pts = self.sums / self.count[:, None]
+        dx, dy = pts[:, 0] - ox, pts[:, 1] - oy
+        rng = np.hypot(dx, dy)
+        bearing = np.arctan2(dy, dx) - psi
+        bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
+        step = (ang[-1] - ang[0]) / (ang.size - 1)
+        idx = np.rint((bearing - ang[0]) / step).astype(np.int64)
+        inside = (idx >= 1) & (idx <= ang.size - 2) & (rng > 0.1) & \
+            (rng < scan.max_range - p.clear_tol)
+        if not inside.any():
+            return
+        k = np.flatnonzero(inside)
+        j = idx[k]
+        rr = np.where(np.isnan(r), -np.inf, r)  # a dropout sees nothing: never clears
+        beyond = np.minimum(np.minimum(rr[j - 1], rr[j]), rr[j + 1])
+        through = k[beyond > rng[k] + p.clear_tol]
+        if through.size:
+            self.evidence[through] -= p.clear_step
+
+    def _forget(self, x: float, y: float) -> None:
+        p = self.params
+        if self.keys.size == 0:
+            return
+        pts = self.sums / self.count[:, None]
+        far = (pts[:, 0] - x) ** 2 + (pts[:, 1] - y) ** 2 > p.keep_radius ** 2
+        drop = (self.evidence <= 0) | far
+        if drop.any():
+            keep = ~drop
+            self.keys, self.sums, self.count = self.keys[keep], self.sums[keep], \
+                self.count[keep]
+            self.evidence, self.fresh = self.evidence[keep], self.fresh[keep]
+
+    # ---------------------------------------------------------------- people
+    def _blobs(self, r, finite, gx, gy, ox, oy) -> list[tuple[np.ndarray, int, int]]:
+        """((centre x, y, radius, 1 if cut by the fan's edge), first beam, last beam) of
+        each blob of the scan (module doc); a blob cut by the edge of the fan (its
+        neighbour there unknown: the end of a wall seen sideways, or a person half in
+        view) may update a track but starts none."""
+        p = self.params
+        n = r.size
+        if n < 3 or not finite.any():
+            return []
+        rr = np.where(finite, r, np.inf)
+        with np.errstate(invalid="ignore"):  # inf − inf: no return on both sides
+            jump = ~(finite[1:] & finite[:-1]) | (np.abs(np.diff(rr)) > p.blob_gap)
+        starts = np.concatenate(([0], np.flatnonzero(jump) + 1))
+        ends = np.concatenate((starts[1:] - 1, [n - 1]))
+        out = []
+        for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+            if not finite[a]:
+                continue
+            extent = math.hypot(gx[b] - gx[a], gy[b] - gy[a])
+            if extent > p.blob_max:
+                continue
+            near = float(rr[a:b + 1].min())
+            edge = a == 0 or b == n - 1  # one neighbour is outside the fan: unknown
+            left = rr[a - 1] if a > 0 else np.inf
+            right = rr[b + 1] if b < n - 1 else np.inf
+            if not (left > near + p.blob_gap and right > near + p.blob_gap):
+                continue
+            cx, cy = float(gx[a:b + 1].mean()), float(gy[a:b + 1].mean())
+            if b - a >= 4:  # a straight piece is a wall seen in part, not a person
+                q = np.column_stack((gx[a:b + 1] - cx, gy[a:b + 1] - cy))
+                _, sv, vt = np.linalg.svd(q, full_matrices=False)
+                if np.abs(q @ vt[1]).max() < p.straight:
+                    continue
+            if any((cx - ex) ** 2 + (cy - ey) ** 2 < er * er for ex, ey, er in self.exclude):
+                continue
+            radius = min(max(0.5 * extent, 0.15), 0.4)
+            d = math.hypot(cx - ox, cy - oy)
+            if d > 1e-6:
+                cx += 0.6 * radius * (cx - ox) / d
+                cy += 0.6 * radius * (cy - oy) / d
+            out.append((np.array([cx, cy, radius, float(edge)]), a, b))
+        return out
+
+    def _track(self, blobs, r, ang, psi, ox, oy, t, dt, scan: Scan) -> np.ndarray:
+        """Predict, associate, update, fade; the beams of moving blobs (a mask)."""
+        p = self.params
+        q = p.accel_sigma ** 2
+        F = np.eye(4)
+        if dt > 0:
+            F[0, 2] = F[1, 3] = dt
+            G = np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]]) * q
+            Q = np.zeros((4, 4))
+            Q[np.ix_([0, 2], [0, 2])] = G
+            Q[np.ix_([1, 3], [1, 3])] = G
+            for tr in self.tracks:
+                tr.x = F @ tr.x
+                tr.P = F @ tr.P @ F.T + Q
+                tr.t = t
+        # global nearest neighbour within the gate
+        pairs = []
+        for i, tr in enumerate(self.tracks):
+            for j, (b, _a, _b) in enumerate(blobs):
+                d = math.hypot(tr.x[0] - b[0], tr.x[1] - b[1])
+                if d < p.gate:
+                    pairs.append((d, i, j))
+        pairs.sort()
+        taken_t, taken_b = set(), set()
+        assigned: dict[int, int] = {}
+        for _d, i, j in pairs:
+            if i in taken_t or j in taken_b:
+                continue
+            taken_t.add(i)
+            taken_b.add(j)
+            assigned[i] = j
+        R = np.eye(2) * p.meas_sigma ** 2
+        H = np.zeros((2, 4))
+        H[0, 0] = H[1, 1] = 1.0
+        moving = np.zeros(r.size, bool)
+        keep: list[Track] = []
+        self.assigned = []
+        for i, tr in enumerate(self.tracks):
+            if i in assigned:
+                b, a0, b0 = blobs[assigned[i]]
+                S = H @ tr.P @ H.T + R
+                K = tr.P @ H.T @ np.linalg.inv(S)
+                tr.x = tr.x + K @ (b[:2] - tr.x[:2])
+                tr.P = (np.eye(4) - K @ H) @ tr.P
+                tr.radius = 0.7 * tr.radius + 0.3 * float(b[2])
+                tr.hits += 1
+                tr.misses = 0
+                tr.seen = t
+                if tr.hits >= p.confirm and tr.speed > p.moving_speed:
+                    moving[a0:b0 + 1] = True
+                keep.append(tr)
+                self.assigned.append((tr, (a0, b0)))
+                continue
+            if tr.hits < p.confirm:
+                continue  # a tentative track not seen again
+            if self._seen_through(tr, r, ang, psi, ox, oy, scan):
+                tr.misses += 1
+                if tr.misses >= p.miss_limit:
+                    continue
+            elif dt > 0:
+                decay = math.exp(-dt / p.coast_tau)
+                tr.x[2:] *= decay
+            if t - tr.seen > p.fade_unseen:
+                continue
+            keep.append(tr)
+        for j, (b, _a, _b) in enumerate(blobs):
+            if j in taken_b or b[3] > 0:  # a cluster cut by the fan's edge starts no track
+                continue
+            P0 = np.diag([p.meas_sigma ** 2, p.meas_sigma ** 2, 1.0, 1.0])
+            keep.append(Track(np.array([b[0], b[1], 0.0, 0.0]), P0, float(b[2]), t, seen=t))
+        self.tracks = keep
+        return moving
+
+    def _seen_through(self, tr: Track, r, ang, psi, ox, oy, scan: Scan) -> bool:
+        """Does the laser see past the place where ``tr`` is predicted?"""
+        dx, dy = tr.x[0] - ox, tr.x[1] - oy
+        d = math.hypot(dx, dy)
+        if d < 0.2 or d > scan.max_range:
+            return False
+        b = math.atan2(dy, dx) - psi
+        b = (b + math.pi) % (2 * math.pi) - math.pi
+        half = math.asin(min(1.0, 0.5 * tr.radius / d))
+        sel = (ang >= b - half) & (ang <= b + half)
+        if not sel.any() or b - half < ang[0] or b + half > ang[-1]:
+            return False
+        rs = r[sel]
+        if np.isnan(rs).any():
+            return False
+        return bool(np.all(rs > d + tr.radius))

@@ -1,0 +1,247 @@
+"""Plans that keep the whole chair clear: paper Fig. 6 with margins.
+
+The frontier planner (Algorithm 1, :mod:`.frontier`) finds a path for h on the current
+scan; the paper's dynamic replanning then avoids "a moving agent [that] partially blocks
+the doorway" (§III-A). Here every plan is also tested with the chair's swept footprint
+(:mod:`.footprint`) against the obstacle memory (what the laser saw before, including
+what is now beside or behind the chair) and the tracked people predicted along their
+velocities, with the margins of :class:`.footprint.Clearance`. Candidates, in order,
+until one passes:
+
+1. the scan with every tracked person drawn in as a disc grown by the person margin
+   (the beams that would hit the grown disc end on it), so that Algorithm 1's windows and
+   clearance checks keep the person margin; the planner's own margin as configured;
+2. the same with the planner's margin (its windows' width and the clearance of nodes and
+   spline) larger by 0.3 m, then 0.6 m: paths that give everything a wider berth;
+3. the scan without the returns of people who walk (they will be elsewhere by the time
+   the chair gets there): a direct path whose safety rests on the people's predictions,
+   which the swept-footprint test checks at each pose's time;
+4. detours: for each person near the straight line from h to the doorway, two via
+   points beside them (0.3 m before and 0.5 m after them along that line, on either
+   side, 0.25 m or 0.5 m beyond the sum of their radius, the person margin and the
+   chair's half width), then the straight approach through the doorway (as configured,
+   or a shorter 0.6 m one). h is holonomic (J(ψ) is invertible, paper eq. 1): from rest
+   the spline may leave in any direction, towards the via point; the swept-footprint
+   test decides.
+
+Each test holds the people to every pose of the trajectory and the static points to the
+poses the chair drives before its next replan (:func:`.footprint.static_reach`).
+
+When none passes, the path is ``blocked`` with a reason that says whether a person or a
+wall is in the way; the loop then waits (paper: "a person temporarily blocking the
+doorway") and replans every period.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from wheelchair_twin.pipeline.planning.footprint import (
+    Body,
+    Clearance,
+    Conflict,
+    Obstacles,
+    first_conflict_until,
+    static_reach,
+    trajectory_poses,
+)
+from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
+from wheelchair_twin.pipeline.planning.trajectory import DesiredState, Limits, build_trajectory
+from wheelchair_twin.twin.observation import Scan
+
+#: extra planner margins of candidates 2 (module doc)
+WIDER = (0.3, 0.6)
+#: speed above which a tracked person counts as walking (m/s)
+WALKING = 0.25
+#: added to the person margin when a person is drawn into the scan (m): the chair's body
+#: cuts inside the curves of h's path
+GROW = 0.05
+
+
+def with_people(scan: Scan, origin: np.ndarray, psi: float, people: np.ndarray,
+                grow: float) -> Scan:
+    """``scan`` with each person (rows x, y, vx, vy, radius; global) drawn in as a disc of
+    radius + ``grow``: a beam that meets the disc before its own return ends on it. The
+    laser is at ``origin`` (global) with heading ``psi``. A person whose grown disc
+    holds the laser is left out (it would end every beam at the laser)."""
+    r = np.array(scan.ranges, float)
+    a = np.asarray(scan.angles, float)
+    for x, y, _vx, _vy, rad, _g in np.asarray(people, float).reshape(-1, 6).tolist():
+        R = rad + grow
+        dx, dy = x - origin[0], y - origin[1]
+        d = math.hypot(dx, dy)
+        if d <= R + 1e-3:
+            continue
+        rel = (a - (math.atan2(dy, dx) - psi) + np.pi) % (2 * np.pi) - np.pi
+        hit = np.abs(rel) < math.asin(R / d)
+        if not hit.any():
+            continue
+        sin = np.sin(rel[hit])
+        rng = d * np.cos(rel[hit]) - np.sqrt(np.maximum(R * R - d * d * sin * sin, 0.0))
+        cur = r[hit]
+        r[hit] = np.where(np.isnan(cur) | (rng < cur), rng, cur)
+    return replace(scan, ranges=r)
+
+
+def without_walkers(scan: Scan, walkers: list[tuple[int, int]]) -> Scan:
+    """``scan`` with the beams ``first…last`` of each walking person's blob as no
+    return (inf)."""
+    r = np.array(scan.ranges, float)
+    for a, b in walkers:
+        r[a:b + 1] = np.inf
+    return replace(scan, ranges=r)
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One candidate of :meth:`SweptPlanner.plan`: its name, the path and its test."""
+
+    name: str
+    path: Path
+    conflict: Conflict | None
+
+
+class SweptPlanner:
+    """Frontier plans tested with the swept footprint (module doc).
+
+    Args:
+        params: the frontier planner's parameters (with the chair's build).
+        limits: the trajectory's time law.
+        body: the chair's rectangle.
+        clearance: the margins.
+        replan_beyond: the loop replans at each node while h is farther than this from
+            the door (None: it never replans, every plan is tested on all its poses).
+        last_band: how much farther a plan must start to be followed only up to there
+            (:func:`.footprint.static_reach`).
+    """
+
+    def __init__(self, params: PlannerParams, limits: Limits, body: Body,
+                 clearance: Clearance, replan_beyond: float | None = None,
+                 last_band: float = 0.3) -> None:
+        self.params = params
+        self.replan_beyond = replan_beyond
+        self.last_band = last_band
+        self.body = body
+        self.clearance = clearance
+        self.limits = limits
+        self.planners = [FrontierPlanner(params, limits)] + [
+            FrontierPlanner(replace(params, margin=params.margin + m), limits) for m in WIDER]
+        self.attempts: list[Attempt] = []  # of the latest plan, for views and tests
+
+    def test(self, path: Path, t0: float, psi: float, obstacles: Obstacles) -> Conflict:
+        """The swept-footprint test of ``path``'s whole trajectory from ``t0``, the chair's
+        heading then being ``psi``, with the margins grown by ``clearance.spare``: people
+        on every pose, static points on the poses the chair drives before it replans
+        (:func:`.footprint.static_reach`; all of them with ``replan_beyond`` None)."""
+        traj = path.trajectory
+        poses, ts = trajectory_poses(traj, t0, traj.t0 + traj.duration, psi, self.body)
+        reach = static_reach(poses, self.body, path.door, self.replan_beyond, self.last_band)
+        return first_conflict_until(poses, ts, self.body, obstacles, reach,
+                                    spare=self.clearance.spare)
+
+    def plan(self, scan: Scan, pose_h: np.ndarray, door: np.ndarray,
+             door_normal: np.ndarray | None, start: DesiredState | None, t0: float,
+             obstacles: Obstacles, walkers: list[tuple[int, int]]) -> Path:
+        """The first candidate (module doc) whose trajectory passes the test, or a
+        blocked path. ``walkers``: beam spans of the blobs of walking people."""
+        x, y, psi = (float(v) for v in pose_h)
+        a = self.body.a
+        c, s = math.cos(psi), math.sin(psi)
+        mx, my = (float(v) for v in scan.mount)
+        origin = np.array([x - a * c + c * mx - s * my, y - a * s + s * mx + c * my])
+        people = obstacles.people
+        grown = with_people(scan, origin, psi, people, self.clearance.person + GROW) \
+            if len(people) else scan
+        candidates = [("people grown", self.planners[0], grown)]
+        candidates += [(f"wider {m:g} m", p, grown)
+                       for m, p in zip(WIDER, self.planners[1:], strict=True)]
+        if walkers:
+            candidates.insert(2, ("walkers left out", self.planners[0],
+                                  without_walkers(scan, walkers)))
+        self.attempts = []
+        blocked: Path | None = None
+        person = False
+        for name, planner, sc in candidates:
+            path = planner.plan(sc, pose_h, door, door_normal=door_normal, start=start, t0=t0)
+            if path.blocked or path.trajectory is None:
+                self.attempts.append(Attempt(name, path, None))
+                blocked = blocked or path
+                continue
+            conflict = self.test(path, t0, psi, obstacles)
+            self.attempts.append(Attempt(name, path, conflict))
+            if conflict.clear:
+                return path
+            person = person or conflict.person
+            blocked = blocked or path
+        for name, path in self._detours(pose_h, door, door_normal, start, t0, obstacles,
+                                        blocked):
+            conflict = self.test(path, t0, psi, obstacles)
+            self.attempts.append(Attempt(name, path, conflict))
+            if conflict.clear:
+                return path
+            person = person or conflict.person
+        out = Path(blocked.nodes, blocked.door_index, blocked.door, blocked.normal,
+                   frontier_nodes=blocked.frontier_nodes)
+        out.blocked = True
+        if person:
+            out.reason = (f"a person in the way: no path keeps {self.clearance.person:g} m "
+                          "from them")
+        elif all(t.conflict is None for t in self.attempts):
+            out.reason = blocked.reason
+        else:
+            out.reason = "no path keeps the whole chair clear (swept footprint)"
+        return out
+
+    def _detours(self, pose_h, door, door_normal, start, t0, obstacles: Obstacles,
+                 template: Path):
+        """Candidates 4 (module doc): (name, path) of each detour around a person."""
+        p = self.params
+        people = np.asarray(obstacles.people, float).reshape(-1, 6)
+        if not len(people):
+            return
+        door = np.asarray(door, float)
+        n = np.asarray(template.normal if door_normal is None else door_normal, float)
+        n = n / np.hypot(*n)
+        h0 = np.asarray(pose_h[:2], float) if start is None else np.asarray(start.h, float)
+        lane = door - p.approach * n  # where the straight approach starts
+        ahead = lane - h0
+        length = float(np.hypot(*ahead))
+        if length < 0.3:
+            return
+        u = ahead / length
+        side = np.array([-u[1], u[0]])
+        def tail(approach: float) -> np.ndarray:
+            k = int(round(approach / p.delta_d))
+            return np.array([door - j * p.delta_d * n for j in range(k, 0, -1)] + [door]
+                            + [door + j * p.delta_d * n
+                               for j in range(1, int(round(p.beyond / p.delta_d)))]
+                            + [door + p.beyond * n]), k
+
+        for x, y, _vx, _vy, rad, _g in people.tolist():
+            c = np.array([x, y])
+            along = float((c - h0) @ u)
+            off = float((c - h0) @ side)
+            need = rad + self.clearance.person + p.half_width
+            if not (0.0 < along < length + 1.0) or abs(off) > need + 0.5:
+                continue
+            for extra, approach in ((0.25, p.approach), (0.25, 0.6), (0.5, 0.6)):
+                end, k = tail(approach)
+                for sgn in (-1.0, 1.0) if off >= 0 else (1.0, -1.0):
+                    beside = c + sgn * (need + extra) * side
+                    via = np.array([beside - 0.3 * u, beside + 0.5 * u])
+                    via = via[(via - h0) @ u > 0.2]
+                    via = via[(via - door) @ n < -approach - 0.1]
+                    if not len(via):
+                        continue
+                    heading = pose_h[2] if start is not None else \
+                        float(np.arctan2(*(via[0] - h0)[::-1]))
+                    pts = np.vstack([h0, via, end])
+                    traj = build_trajectory(pts, self.limits, t0=t0, start=start,
+                                            heading=heading, slow_points=door[None, :])
+                    path = Path(np.vstack([via, end]), len(via) + k, door.copy(), n,
+                                trajectory=traj)
+                    yield (f"detour {'left' if sgn > 0 else 'right'} +{extra:g} m, "
+                           f"approach {approach:g} m"), path
