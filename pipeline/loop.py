@@ -111,6 +111,8 @@ class LoopConfig:
     slam_odometry: str = "command"  # SLAM prediction: "command" (paper) or "encoders"
     adapt: bool = True  # adaptation of θ̂ on (paper §II-E 3) or off (fixed θ̂0)
     search_turn_rate: float = 0.35  # rad/s while looking for a doorway
+    search_timeout: float = 60.0  # s of search when people were seen (one may hide the door)
+    search_lookahead: float = 1.0  # s of the in-place turn the footprint must find free
     blocked_timeout: float = 30.0  # s
     replan_tol: float = 0.1  # m: "reached the closest node" (paper §II-C)
     stop_replanning_within: float = 1.2  # m of the door: the last plan carries it through
@@ -181,7 +183,10 @@ class DoorCrossing:
         self.blocked_since: float | None = None
         self.result = "running"
         self.reason = ""  # why the chair waits now ("" while it tracks)
-        self._searched = 0.0
+        self._searched = 0.0  # rad turned while searching
+        self._search_time = 0.0  # s spent searching
+        self._search_dir = 1.0  # the search turns left (+1) or right (−1)
+        self._dr = np.zeros(3)  # dead-reckoned axle pose (encoders): the search's frame
         self._last_cmd = (0.0, 0.0)
         self._door_normal: np.ndarray | None = None
         self._door_radius = cfg.clearance.jamb_radius
@@ -228,7 +233,7 @@ class DoorCrossing:
             self._desired(traj, t).h if tracking else None,
             self.controller.mode, self.controller.theta_hat.copy(),
             float(self.controller.last_V) if tracking else math.nan,
-            self.reason if self.phase == Phase.WAIT else "",
+            self.reason if self.phase in (Phase.WAIT, Phase.SEARCH) else "",
             self._known.people.copy(),
         )
 
@@ -241,6 +246,7 @@ class DoorCrossing:
         scan = obs.scan
         cfg = self.config
         period_uw = self._period_velocity(enc)
+        self._dr = motion_poses(self._dr, [period_uw[0]], [period_uw[1]], DT)[-1]
         if self.started:
             uses_commands = cfg.localization == "slam" and cfg.slam_odometry == "command"
             self.localizer.predict(*(self._last_cmd if uses_commands else period_uw), DT)
@@ -250,8 +256,11 @@ class DoorCrossing:
         self.features, self.doorway = feats, door
         if not self.started:
             if door is None:
+                if scan is not None:
+                    self._perceive(scan, t)
                 return self._search()
             self.localizer.start(feats, door)
+            self.memory.moved(self._dr, self.localizer.pose)  # into the SLAM frame
             self.detected_at = t
             self._door_normal = np.asarray(door.normal, float)
             self.phase = Phase.TRACK
@@ -279,7 +288,9 @@ class DoorCrossing:
 
         if self._backoff_since is not None:  # a back-off runs to its end (module doc)
             return self._wait(t, "backing off", scan)
-        obstacle = self._path_obstructed(enc.u, enc.w)
+        # at rest there is nothing to brake: planning (which may move away) takes over
+        moving = abs(enc.u) >= 0.03 or abs(enc.w) >= 0.05
+        obstacle = moving and self._path_obstructed(enc.u, enc.w)
         need_plan = self.path is None or self.path.blocked or self.path.trajectory is None
         if not need_plan and dist > cfg.stop_replanning_within and to_door < 0:
             need_plan = self.path.reached_first_node(pose_h[:2], cfg.replan_tol)
@@ -338,12 +349,19 @@ class DoorCrossing:
         to its front at the end of the crossing, :func:`footprint.passage_depth`;
         ``wall`` elsewhere) and the people."""
         cfg = self.config
+        cl = cfg.clearance
+        if not self.started:  # searching: the dead-reckoned frame, no doorway yet
+            self.memory.update(scan, self._dr)
+            known = Obstacles(self.memory.points(), people=self.memory.people(), t=t,
+                              person_margin=cl.person, horizon=cl.horizon, growth=cl.growth)
+            known.static_margins(None, cl)
+            self._known = known
+            return
         door = np.asarray(self.localizer.door, float)
         n = self._door_normal
         along = np.array([-n[1], n[0]]) * 0.5 * self._door_width
         jambs = [(*(door + sgn * along).tolist(), 0.2) for sgn in (-1.0, 1.0)]
         self.memory.update(scan, self.localizer.pose, jambs)
-        cl = cfg.clearance
         known = Obstacles(self.memory.points(), people=self.memory.people(), t=t,
                           person_margin=cl.person, horizon=cl.horizon, growth=cl.growth)
         known.static_margins(door, cl, self._door_radius, n, self._passage)
@@ -483,14 +501,14 @@ class DoorCrossing:
 
     def _abandon(self) -> tuple[float, float]:
         """The doorway was not confirmed: drop the SLAM and its plans, search again (come
-        gently to rest first)."""
+        gently to rest first). The obstacle memory goes back to the dead-reckoned frame."""
+        self.memory.moved(self.localizer.pose, self._dr)
         self.localizer = self._make_localizer()
         self.confirmation = None
         self.detected_at = None
         self.path = None
         self._door_normal = self._planned_door = None
         self._widths = []
-        self.memory = ObstacleMemory(self.config.memory)  # its map was in the old frame
         self._known = Obstacles()
         self._walkers = []
         self.phase = Phase.SEARCH
@@ -500,13 +518,39 @@ class DoorCrossing:
                              math.copysign(max(0.0, abs(w_last) - 2 * du), w_last))
 
     def _search(self) -> tuple[float, float]:
+        """Turn in place looking for a doorway (module doc). The turn is tested with the
+        swept footprint for ``search_lookahead`` s against the obstacle memory (in the
+        dead-reckoned frame: the laser sees only ahead, a person who walked up beside the
+        chair is behind the fan when its front corner sweeps there); if it is not free the
+        chair turns the other way, and if neither is, it waits. One full turn without a
+        doorway ends the run as "no door" — unless people were seen: one may stand in
+        the doorway and hide it, so the search goes on up to ``search_timeout`` s."""
+        cfg = self.config
         self.phase = Phase.SEARCH
-        self._searched += self.config.search_turn_rate * DT
-        if self._searched > 2 * math.pi:
+        self._search_time += DT
+        people_seen = bool(self.memory.tracks)
+        if self._searched > 2 * math.pi and (
+                not people_seen or self._search_time > cfg.search_timeout):
             self.result = "no door"
             self.phase = Phase.DONE
             return self._command(0.0, 0.0)
-        return self._command(0.0, self.config.search_turn_rate)
+        w = cfg.search_turn_rate * self._search_dir
+        if self._turn_blocked(w):
+            if self._turn_blocked(-w):
+                self.reason = "someone beside the chair: waiting to turn"
+                return self._command(0.0, 0.0)
+            self._search_dir, w = -self._search_dir, -w
+        self.reason = ""
+        self._searched += abs(w) * DT
+        return self._command(0.0, w)
+
+    def _turn_blocked(self, w: float) -> bool:
+        """Would turning in place at ``w`` for ``search_lookahead`` s break a margin of the
+        swept-footprint test (the dead-reckoned frame's memory and people)?"""
+        n = max(1, int(round(self.config.search_lookahead / DT)))
+        poses = motion_poses(self._dr, np.zeros(n), np.full(n, w), DT)
+        return not first_conflict(poses, self._known.t + DT * np.arange(n + 1), self.body,
+                                  self._known).clear
 
     def _wait(self, t: float, reason: str, scan: Scan | None) -> tuple[float, float]:
         """Stop and wait: gently (``stop_decel``) for a blocked path, at once for an

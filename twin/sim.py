@@ -133,6 +133,7 @@ class Twin:
         self._noise = np.zeros((0, self._dist.size))  # drawn ahead from _rng_laser
         self._noise_row = 0
         mujoco.mj_resetData(self.model, self.data)
+        self._person_side = [0.0] * len(self._person_mocap)
         self._place_people(0.0)
         mujoco.mj_forward(self.model, self.data)
         # let the chair settle on its wheels before the clock starts
@@ -364,12 +365,16 @@ class Twin:
         """Move each person towards where its path says it is at ``t``, at walking pace
         (at most ``PERSON_SPEED``), except that it does not step closer than
         ``PERSON_YIELD`` to the chair's outline: people wait for a wheelchair rather
-        than walk into it. Its clock runs on while it waits, so a pause in its path ends
-        on time and it goes on from where it stood. People walk through one another."""
-        for person, mocap in zip(self.scenario.people, self._person_mocap, strict=True):
-            self._place_person(person, self.data.mocap_pos[mocap], t)
+        than walk into it, and walk around it when their way leads past it (the step turned
+        by 30°, 60° or 90° to one side, the side kept while they go round), unless where
+        they are going is itself beside the chair: then they wait. Its clock runs on while
+        it waits, so a pause in its path ends on time and it goes on from where it stood.
+        People walk through one another."""
+        for i, (person, mocap) in enumerate(zip(self.scenario.people, self._person_mocap,
+                                                strict=True)):
+            self._place_person(i, person, self.data.mocap_pos[mocap], t)
 
-    def _place_person(self, person, pos: np.ndarray, t: float) -> None:
+    def _place_person(self, i: int, person, pos: np.ndarray, t: float) -> None:
         target = person.position(t)
         if t <= 0.0:
             pos[:2] = target
@@ -386,10 +391,28 @@ class Twin:
                 > PERSON_YIELD + self._reach_radius:
             pos[:2] = nxt  # far from the chair: no need to yield
             return
+        gap_here = self._footprint_distance(here) - person.radius
         gap_next = self._footprint_distance(nxt) - person.radius
-        if gap_next < PERSON_YIELD and gap_next < self._footprint_distance(here) - person.radius:
-            return  # wait
-        pos[:2] = nxt
+        if gap_next >= PERSON_YIELD or gap_next >= gap_here:
+            self._person_side[i] = 0.0
+            pos[:2] = nxt
+            return
+        if dist < 1e-9 or self._footprint_distance(target) - person.radius < PERSON_YIELD:
+            return  # wait: where it is going is beside the chair
+        sides = (self._person_side[i],) if self._person_side[i] else (1.0, -1.0)
+        for turn in (math.pi / 6, math.pi / 3, math.pi / 2):
+            best = None
+            for side in sides:
+                c, s_ = math.cos(side * turn), math.sin(side * turn)
+                cand = here + np.array([c * step[0] - s_ * step[1], s_ * step[0] + c * step[1]])
+                gap = self._footprint_distance(cand) - person.radius
+                if (gap >= PERSON_YIELD or gap >= gap_here) and (best is None or gap > best[0]):
+                    best = (gap, side, cand)
+            if best is not None:
+                self._person_side[i] = best[1]
+                pos[:2] = best[2]
+                return
+        # no way round this instant: wait
 
     def _footprint_distance(self, p: np.ndarray) -> float:
         """2-D distance from a point to the chair's footprint rectangle."""

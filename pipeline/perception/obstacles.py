@@ -70,6 +70,7 @@ class MemoryParams:
     fade_unseen: float = 6.0
     moving_speed: float = 0.25
     straight: float = 0.025
+    max_sigma: float = 0.15  # m: most a track's outline grows by its position's 1-σ
 
 
 @dataclass
@@ -114,16 +115,53 @@ class ObstacleMemory:
 
     def people(self, confirmed: bool = True) -> np.ndarray:
         """(n, 6) tracks as (x, y, vx, vy, radius, σ_v) at the latest scan's time: the
-        radius grown by the position's 1-σ, σ_v the velocity's 1-σ (m/s); a track
+        radius grown by the position's 1-σ (at most ``max_sigma``: a track coasting
+        unseen behind the fan has a σ that grows without bound, and a person it stands
+        for does not), σ_v the velocity's 1-σ (m/s); a track
         slower than ``moving_speed`` stands (velocity and σ_v 0: what the filter has
         is noise, and replanning every period answers a person who sets off)."""
         p = self.params
         rows = [(t.x[0], t.x[1], *((t.x[2], t.x[3], math.sqrt(max(t.P[2, 2], t.P[3, 3])))
                                    if t.speed > p.moving_speed else (0.0, 0.0, 0.0)),
-                 t.radius + math.sqrt(max(t.P[0, 0], t.P[1, 1])))
+                 t.radius + min(math.sqrt(max(t.P[0, 0], t.P[1, 1])), p.max_sigma))
                 for t in self.tracks if t.hits >= p.confirm or not confirmed]
         rows = [(x, y, vx, vy, r, g) for x, y, vx, vy, g, r in rows]
         return np.array(rows, float).reshape(-1, 6)
+
+    def moved(self, pose_from: np.ndarray, pose_to: np.ndarray) -> None:
+        """Carry the memory into another frame: the chair's pose is ``pose_from`` (x, y, ψ)
+        in the frame the memory is in and ``pose_to`` in the new one (e.g. dead reckoning
+        before the doorway is found, then the SLAM frame that starts there). Cells are
+        keyed again by their moved means (two that fall into one cell are merged), tracks
+        move with their covariances."""
+        xf, yf, pf = (float(v) for v in pose_from)
+        xt, yt, pt = (float(v) for v in pose_to)
+        d = pt - pf
+        c, s = math.cos(d), math.sin(d)
+        R = np.array([[c, -s], [s, c]])
+        off = np.array([xt, yt]) - R @ np.array([xf, yf])
+        if self.keys.size:
+            n = self.count[:, None]
+            means = (self.sums / n) @ R.T + off
+            ix = np.floor(means[:, 0] / self.params.cell).astype(np.int64)
+            iy = np.floor(means[:, 1] / self.params.cell).astype(np.int64)
+            keys = (ix << 32) + (iy & 0xFFFFFFFF)
+            uk, inv = np.unique(keys, return_inverse=True)
+            sums = means * n
+            self.sums = np.column_stack((np.bincount(inv, sums[:, 0], uk.size),
+                                         np.bincount(inv, sums[:, 1], uk.size)))
+            self.count = np.bincount(inv, self.count, uk.size)
+            ev = np.zeros(uk.size, np.int64)
+            np.maximum.at(ev, inv, self.evidence)
+            fresh = np.zeros(uk.size, bool)
+            np.logical_or.at(fresh, inv, self.fresh)
+            self.keys, self.evidence, self.fresh = uk, ev, fresh
+        B = np.zeros((4, 4))
+        B[:2, :2] = B[2:, 2:] = R
+        for tr in self.tracks:
+            tr.x = B @ tr.x
+            tr.x[:2] += off
+            tr.P = B @ tr.P @ B.T
 
     # ---------------------------------------------------------------- the update
     def update(self, scan: Scan, pose: np.ndarray,
