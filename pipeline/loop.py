@@ -186,6 +186,7 @@ class DoorCrossing:
         self._searched = 0.0  # rad turned while searching
         self._search_time = 0.0  # s spent searching
         self._search_dir = 1.0  # the search turns left (+1) or right (−1)
+        self._people_seen = False  # a person (a confirmed track) was seen while searching
         self._dr = np.zeros(3)  # dead-reckoned axle pose (encoders): the search's frame
         self._last_cmd = (0.0, 0.0)
         self._door_normal: np.ndarray | None = None
@@ -528,9 +529,9 @@ class DoorCrossing:
         cfg = self.config
         self.phase = Phase.SEARCH
         self._search_time += DT
-        people_seen = bool(self.memory.tracks)
+        self._people_seen |= any(tr.hits >= cfg.memory.confirm for tr in self.memory.tracks)
         if self._searched > 2 * math.pi and (
-                not people_seen or self._search_time > cfg.search_timeout):
+                not self._people_seen or self._search_time > cfg.search_timeout):
             self.result = "no door"
             self.phase = Phase.DONE
             return self._command(0.0, 0.0)

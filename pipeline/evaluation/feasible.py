@@ -1,68 +1,239 @@
 """Does a footprint-clear way through the doorway exist at all? An oracle for sweeps.
 
-A sweep with people asks the pipeline to cross in ≥ 98 % of the runs *in which a clear
-path exists within the time limit*; that set must not be defined by the pipeline's own
-success. This module decides it from the scenario alone (the room's true walls and
-furniture, every person's true path), for generated rooms:
+A sweep with people asks the pipeline to cross in ≥ 98 % of the runs *in which a
+footprint-clear path exists within the time limit* (issue 13); that set must not be
+defined by the pipeline's own success. This module decides it from the scenario alone
+(the room's true walls and furniture, every person's true path), for generated rooms.
 
-The chair contains a disc of its half width w/2 (its narrowest dimension), so wherever
-the chair can go with margin m, that disc can go with margin m. On a 5 cm grid of the
-room and the room beyond the doorway, the free cells of such a disc are those farther
-than w/2 + ``wall`` from every wall and box, and farther than w/2 + ``person`` + r from
-every position a person takes during a time window. A clear path *exists within the time
-limit* when, for some window [t, t + ``window``] with t + ``window`` + ``settle`` no
-later than the time limit (windows start every ``step`` s), the disc's free cells
-connect its start (the centre of the chair's footprint at the start pose) to the far
-room, ``beyond`` past the door line (the footprint's centre there puts the whole chair
-through). People are frozen as the union of their positions over the window — a
-window's length is the time the chair needs to get through the region where they walk,
-so a person who walks across and away leaves a window free.
+**Configuration space.** The chair is its rectangle (``rear`` behind the axle, ``front``
+ahead, ``half`` each side). On a grid of the rooms (``cell`` m) and ``headings`` headings
+ψ_k, a pose (x, y, ψ_k) of the axle is *free* when the rectangle keeps ``wall`` from every
+wall and box and ``person`` from every person's outline. The obstacles of heading k are
+the obstacle cells correlated with the rectangle at ψ_k grown by the margin (the
+Minkowski sum, by FFT: :func:`scipy.signal.fftconvolve`, one per heading) — the
+configuration-space obstacles of Lozano-Pérez (1983). A differential drive turns in place
+and drives along its heading; it is small-time locally controllable, so wherever a
+collision-free path of the rectangle exists in the open free space, one the chair can
+drive exists too (Laumond et al., 1994: with reversing allowed, as here). The question is
+therefore whether the start pose and a goal pose lie in one connected component of the
+free (x, y, ψ) cells, ψ wrapping round (:func:`scipy.ndimage.label` on the 3-D grid).
 
-This is a necessary condition only for the static part (a disc passes where the chair
-does), an approximation for people; it counts a run as feasible more often than the
-chair can manage, never less for the walls: a harder denominator for the pipeline.
+A goal pose has the whole rectangle beyond the far face of the door wall (the metric's
+``crossed``: the footprint past the door line by more than the wall's thickness).
+
+**Time.** The chair moves at most ``speed`` m/s and turns at most ``turn_rate`` rad/s;
+people walk their true paths. The poses the chair can be in at time t_n = n ``dt`` form a
+set R_n of free cells: R_0 is the start, and R_{n+1} is R_n grown by one step of the
+chair's motion (a box of ``speed``·``dt`` in x and y and ``turn_rate``·``dt`` in ψ,
+:func:`scipy.ndimage.maximum_filter`, ψ wrapping) and cut to the cells free at t_{n+1}
+(people at their positions then). A clear path *exists within the time limit* when some
+R_n with t_n + ``settle`` no later than the time limit holds a goal pose. Waiting is
+free (R_n ⊂ R_{n+1} where nothing moved in), so a person who stands in the way for a
+while and walks on leaves the way open after they go.
+
+**Generous, not strict.** Every margin is reduced by half a cell's diagonal (the grid
+never makes a pose look blocked that is free), headings are 360°/``headings`` apart
+(a thin obstacle between two of them is not seen), the step box is larger than the
+chair's reach in ``dt`` along every direction, people are tested at the instants t_n
+only, and a path through the free space
+may need manoeuvres the planner does not make (a three-point turn): the set of runs
+counted feasible is a superset of those the chair can cross, a hard denominator for the
+pipeline. Room openings (recesses, a second door) are left out: generated people rooms
+have none (``twin.clutter``); with them the walls are taken whole.
+
+:func:`disc_path_exists` is the older, looser test kept for comparison: a disc of the
+chair's half width instead of the rectangle (it lets the chair slip between a person and
+the door where the rectangle cannot turn in).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
+from scipy.signal import fftconvolve
 
 
-def clear_path_exists(scenario, *, half_width: float = 0.31, wall: float = 0.05,
-                      person: float = 0.2, cell: float = 0.05, window: float = 6.0,
-                      step: float = 1.0, settle: float = 15.0, beyond: float = 0.6) -> bool:
-    """Whether a clear way exists within the time limit (module doc). Generated rooms
-    only (``scenario.room``); a scenario without a doorway has none."""
-    room, door = scenario.room, scenario.door
-    if room is None or door is None:
-        return False
+@dataclass(frozen=True)
+class ChairShape:
+    """The rectangle of the oracle (m): the default chair's footprint (models/chair)."""
+
+    rear: float = 0.25
+    front: float = 0.75
+    half: float = 0.31
+
+    @property
+    def reach(self) -> float:
+        return math.hypot(max(self.rear, self.front), self.half)
+
+
+def _grid(scenario, cell: float):
+    room = scenario.room
     W, D, B, t = room.width, room.depth, room.beyond, room.wall_thickness
     x0, y0 = -0.3, -0.3
     nx, ny = int(math.ceil((W + 0.6) / cell)), int(math.ceil((D + t + B + 0.6) / cell))
     xs = x0 + (np.arange(nx) + 0.5) * cell
     ys = y0 + (np.arange(ny) + 0.5) * cell
     X, Y = np.meshgrid(xs, ys, indexing="ij")
+    return X, Y, x0, y0
+
+
+def _static_solid(scenario, X, Y) -> np.ndarray:
+    """Walls (outside the rooms, the door wall but its opening) and furniture, room frame."""
+    room = scenario.room
+    W, D, B, t = room.width, room.depth, room.beyond, room.wall_thickness
     solid = (X < 0) | (X > W) | (Y < 0) | (Y > D + t + B)
-    (xl, _), (xr, _) = door.jambs
+    xl, xr = sorted(float(v) for v in room.to_room(scenario.door.jambs)[:, 0])
     solid |= (Y >= D) & (Y <= D + t) & ((X < xl) | (X > xr))
     for b in room.furniture:
-        solid |= (np.abs(X - b.x) <= b.sx) & (np.abs(Y - b.y) <= b.sy)
-    free_static = ndimage.distance_transform_edt(~solid) * cell > half_width + wall
-    sx, sy, spsi = (float(v) for v in scenario.start)
+        if b.shape == "cylinder":
+            solid |= (X - b.x) ** 2 + (Y - b.y) ** 2 <= b.sx * b.sx
+        else:
+            solid |= (np.abs(X - b.x) <= b.sx) & (np.abs(Y - b.y) <= b.sy)
+    return solid
+
+
+def _kernels(shape: ChairShape, margin: float, cell: float, headings: int) -> list[np.ndarray]:
+    """For each heading, the offsets (obstacle − axle) that break ``margin``: cells within
+    ``margin`` − half a diagonal of the rectangle, as a square array centred on the axle
+    and flipped for :func:`fftconvolve` (correlation)."""
+    m = max(margin - 0.5 * math.sqrt(2.0) * cell, 0.0)
+    R = int(math.ceil((shape.reach + m) / cell)) + 1
+    o = np.arange(-R, R + 1) * cell
+    DX, DY = np.meshgrid(o, o, indexing="ij")
+    out = []
+    for k in range(headings):
+        psi = 2.0 * math.pi * k / headings
+        c, s = math.cos(psi), math.sin(psi)
+        lx, ly = c * DX + s * DY, -s * DX + c * DY
+        ex = np.abs(lx - 0.5 * (shape.front - shape.rear)) - 0.5 * (shape.front + shape.rear)
+        ey = np.abs(ly) - shape.half
+        gap = np.where((ex > 0) & (ey > 0), np.hypot(ex, ey), np.maximum(ex, ey))
+        out.append((gap < m).astype(float)[::-1, ::-1])
+    return out
+
+
+def _blocked(occ: np.ndarray, kernels: list[np.ndarray]) -> np.ndarray:
+    """(headings, nx, ny): axle poses whose grown rectangle meets an ``occ`` cell."""
+    if not occ.any():
+        return np.zeros((len(kernels), *occ.shape), bool)
+    o = occ.astype(float)
+    return np.stack([fftconvolve(o, k, mode="same") > 0.5 for k in kernels])
+
+
+def _person_kernels(shape: ChairShape, radius: float, margin: float, cell: float,
+                    headings: int) -> np.ndarray:
+    """(headings, 2R+1, 2R+1): axle cells (relative to a person's cell) whose rectangle at
+    heading k comes within ``margin`` of the person's outline; the margin less a cell's
+    diagonal (the person rounded to its cell, and the grid)."""
+    m = max(radius + margin - math.sqrt(2.0) * cell, 0.0)
+    R = int(math.ceil((shape.reach + m) / cell)) + 1
+    o = np.arange(-R, R + 1) * cell
+    DX, DY = np.meshgrid(o, o, indexing="ij")  # axle − person
+    out = np.zeros((headings, 2 * R + 1, 2 * R + 1), bool)
+    for k in range(headings):
+        psi = 2.0 * math.pi * k / headings
+        c, s = math.cos(psi), math.sin(psi)
+        lx, ly = -(c * DX + s * DY), -(-s * DX + c * DY)  # the person in the chair's frame
+        ex = np.abs(lx - 0.5 * (shape.front - shape.rear)) - 0.5 * (shape.front + shape.rear)
+        ey = np.abs(ly) - shape.half
+        gap = np.where((ex > 0) & (ey > 0), np.hypot(ex, ey), np.maximum(ex, ey))
+        out[k] = gap < m
+    return out
+
+
+def _paste(blocked: np.ndarray, kernel: np.ndarray, i: int, j: int) -> None:
+    """``blocked[:, i-R:i+R+1, j-R:j+R+1] |= kernel``, clipped to the grid."""
+    R = kernel.shape[1] // 2
+    _, nx, ny = blocked.shape
+    a0, a1, b0, b1 = max(i - R, 0), min(i + R + 1, nx), max(j - R, 0), min(j + R + 1, ny)
+    if a0 >= a1 or b0 >= b1:
+        return
+    blocked[:, a0:a1, b0:b1] |= kernel[:, a0 - (i - R):a1 - (i - R), b0 - (j - R):b1 - (j - R)]
+
+
+def clear_path_exists(scenario, *, shape: ChairShape = ChairShape(), wall: float = 0.05,
+                      person: float = 0.2, cell: float = 0.05, headings: int = 48,
+                      dt: float = 0.5, speed: float = 0.8, turn_rate: float = 1.0,
+                      settle: float = 5.0) -> bool:
+    """Whether a footprint-clear way through the doorway exists within the time limit
+    (module doc). Generated rooms only (``scenario.room``); no doorway, no way."""
+    room, door = scenario.room, scenario.door
+    if room is None or door is None:
+        return False
+    X, Y, x0, y0 = _grid(scenario, cell)
+    nx, ny = X.shape
+    D, t = room.depth, room.wall_thickness
+    static_free = ~_blocked(_static_solid(scenario, X, Y), _kernels(shape, wall, cell,
+                                                                     headings))
+    # goal: the whole rectangle beyond the door wall's far face
+    psis = 2.0 * math.pi * np.arange(headings) / headings
+    low = np.array([min(math.sin(p) * lx + math.cos(p) * ly
+                        for lx in (-shape.rear, shape.front) for ly in (-shape.half, shape.half))
+                    for p in psis])
+    goal = (Y[None, :, :] + low[:, None, None] > D + t + 0.02) & static_free
+    if not goal.any():
+        return False
+    (sx, sy), spsi = room.to_room(np.asarray(scenario.start[:2], float)), \
+        float(scenario.start[2]) - room.rotation
+    start = (int(round((spsi % (2 * math.pi)) / (2 * math.pi) * headings)) % headings,
+             min(max(int((sx - x0) / cell), 0), nx - 1),
+             min(max(int((sy - y0) / cell), 0), ny - 1))
+    kernels = {}
+    for p in scenario.people:
+        if p.radius not in kernels:
+            kernels[p.radius] = _person_kernels(shape, p.radius, person, cell, headings)
+    step = (2 * int(math.ceil(turn_rate * dt / (2 * math.pi / headings))) + 1,
+            *(2 * int(math.ceil(speed * dt / cell)) + 1,) * 2)
+    reach = np.zeros((headings, nx, ny), bool)
+    reach[start] = static_free[start]
+    n_steps = int(math.floor((scenario.time_limit - settle) / dt + 1e-9))
+    for n in range(n_steps + 1):
+        if n:
+            reach = ndimage.maximum_filter(reach, size=step,
+                                           mode=("wrap", "constant", "constant"))
+            reach &= static_free
+            blocked = np.zeros_like(reach)
+            for p in scenario.people:
+                cx, cy = room.to_room(np.asarray(p.position(n * dt), float))
+                _paste(blocked, kernels[p.radius], int(round((cx - x0) / cell - 0.5)),
+                       int(round((cy - y0) / cell - 0.5)))
+            reach &= ~blocked
+        if not reach.any():
+            return False
+        if (reach & goal).any():
+            return True
+    return False
+
+
+def disc_path_exists(scenario, *, half_width: float = 0.31, wall: float = 0.05,
+                     person: float = 0.2, cell: float = 0.05, window: float = 6.0,
+                     step: float = 1.0, settle: float = 15.0, beyond: float = 0.6) -> bool:
+    """The older test (module doc): a disc of radius ``half_width`` whose centre (the
+    footprint's centre at the start) reaches ``beyond`` past the door line."""
+    room, door = scenario.room, scenario.door
+    if room is None or door is None:
+        return False
+    X, Y, x0, y0 = _grid(scenario, cell)
+    nx, ny = X.shape
+    D, t = room.depth, room.wall_thickness
+    free_static = ndimage.distance_transform_edt(~_static_solid(scenario, X, Y)) * cell \
+        > half_width + wall
+    sx, sy = room.to_room(np.asarray(scenario.start[:2], float))
+    spsi = float(scenario.start[2]) - room.rotation
     centre = (sx + 0.25 * math.cos(spsi), sy + 0.25 * math.sin(spsi))
     i0 = min(max(int((centre[0] - x0) / cell), 0), nx - 1)
     j0 = min(max(int((centre[1] - y0) / cell), 0), ny - 1)
     goal = Y >= D + t + beyond
     last = scenario.time_limit - window - settle
-    for start in np.arange(0.0, max(last, 0.0) + 1e-9, step):
+    for t0 in np.arange(0.0, max(last, 0.0) + 1e-9, step):
         free = free_static.copy()
         for p in scenario.people:
             grow = half_width + person + p.radius
-            for tt in np.arange(start, start + window + 1e-9, 0.25):
-                cx, cy = p.position(tt)
+            for tt in np.arange(t0, t0 + window + 1e-9, 0.25):
+                cx, cy = room.to_room(np.asarray(p.position(tt), float))
                 free &= (X - cx) ** 2 + (Y - cy) ** 2 > grow * grow
         if not free[i0, j0]:
             continue

@@ -269,27 +269,35 @@ class ObstacleMemory:
         n = r.size
         if n < 3 or not finite.any():
             return []
-        rr = np.where(finite, r, np.inf)
+        # dropouts (nan) are left out of the segmentation: a wall with a dropout is one
+        # cluster, not two blobs; a no-return (inf) is a real gap
+        keep = np.flatnonzero(~np.isnan(r))
+        if keep.size < 3:
+            return []
+        rr = np.where(finite, r, np.inf)[keep]
+        fin = finite[keep]
         with np.errstate(invalid="ignore"):  # inf − inf: no return on both sides
-            jump = ~(finite[1:] & finite[:-1]) | (np.abs(np.diff(rr)) > p.blob_gap)
+            jump = ~(fin[1:] & fin[:-1]) | (np.abs(np.diff(rr)) > p.blob_gap)
         starts = np.concatenate(([0], np.flatnonzero(jump) + 1))
-        ends = np.concatenate((starts[1:] - 1, [n - 1]))
+        ends = np.concatenate((starts[1:] - 1, [keep.size - 1]))
         out = []
         for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
-            if not finite[a]:
+            if not fin[a]:
                 continue
-            extent = math.hypot(gx[b] - gx[a], gy[b] - gy[a])
+            ka, kb = int(keep[a]), int(keep[b])  # beams of the scan
+            extent = math.hypot(gx[kb] - gx[ka], gy[kb] - gy[ka])
             if extent > p.blob_max:
                 continue
             near = float(rr[a:b + 1].min())
-            edge = a == 0 or b == n - 1  # one neighbour is outside the fan: unknown
+            edge = ka == 0 or kb == n - 1  # one neighbour is outside the fan: unknown
             left = rr[a - 1] if a > 0 else np.inf
-            right = rr[b + 1] if b < n - 1 else np.inf
+            right = rr[b + 1] if b < keep.size - 1 else np.inf
             if not (left > near + p.blob_gap and right > near + p.blob_gap):
                 continue
-            cx, cy = float(gx[a:b + 1].mean()), float(gy[a:b + 1].mean())
+            idx = keep[a:b + 1]
+            cx, cy = float(gx[idx].mean()), float(gy[idx].mean())
             if b - a >= 4:  # a straight piece is a wall seen in part, not a person
-                q = np.column_stack((gx[a:b + 1] - cx, gy[a:b + 1] - cy))
+                q = np.column_stack((gx[idx] - cx, gy[idx] - cy))
                 _, sv, vt = np.linalg.svd(q, full_matrices=False)
                 if np.abs(q @ vt[1]).max() < p.straight:
                     continue
@@ -300,7 +308,7 @@ class ObstacleMemory:
             if d > 1e-6:
                 cx += 0.6 * radius * (cx - ox) / d
                 cy += 0.6 * radius * (cy - oy) / d
-            out.append((np.array([cx, cy, radius, float(edge)]), a, b))
+            out.append((np.array([cx, cy, radius, float(edge)]), ka, kb))
         return out
 
     def _track(self, blobs, r, ang, psi, ox, oy, t, dt, scan: Scan) -> np.ndarray:
