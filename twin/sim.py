@@ -366,7 +366,7 @@ class Twin:
         (at most ``PERSON_SPEED``), except that it does not step closer than
         ``PERSON_YIELD`` to the chair's outline: people wait for a wheelchair rather
         than walk into it, and walk around it when their way leads past it (the step turned
-        by 30°, 60° or 90° to one side, the side kept while they go round), unless where
+        by 30° to 135° to one side, the side kept while they go round), unless where
         they are going is itself beside the chair: then they wait. Its clock runs on while
         it waits, so a pause in its path ends on time and it goes on from where it stood.
         People walk through one another."""
@@ -400,13 +400,13 @@ class Twin:
         if dist < 1e-9 or self._footprint_distance(target) - person.radius < PERSON_YIELD:
             return  # wait: where it is going is beside the chair
         sides = (self._person_side[i],) if self._person_side[i] else (1.0, -1.0)
-        for turn in (math.pi / 6, math.pi / 3, math.pi / 2):
+        for turn in (math.pi / 6, math.pi / 3, math.pi / 2, 2 * math.pi / 3, 3 * math.pi / 4):
             best = None
             for side in sides:
                 c, s_ = math.cos(side * turn), math.sin(side * turn)
                 cand = here + np.array([c * step[0] - s_ * step[1], s_ * step[0] + c * step[1]])
                 gap = self._footprint_distance(cand) - person.radius
-                if (gap >= PERSON_YIELD or gap >= gap_here) and (best is None or gap > best[0]):
+                if gap >= min(PERSON_YIELD, gap_here) - 1e-9 and (best is None or gap > best[0]):
                     best = (gap, side, cand)
             if best is not None:
                 self._person_side[i] = best[1]

@@ -23,18 +23,22 @@ A goal pose has the whole rectangle beyond the far face of the door wall (the me
 
 **Time.** The chair moves at most ``speed`` m/s and turns at most ``turn_rate`` rad/s;
 people walk their true paths. The poses the chair can be in at time t_n = n ``dt`` form a
-set R_n of free cells: R_0 is the start, and R_{n+1} is R_n grown by one step of the
-chair's motion (a box of ``speed``·``dt`` in x and y and ``turn_rate``·``dt`` in ψ,
-:func:`scipy.ndimage.maximum_filter`, ψ wrapping) and cut to the cells free at t_{n+1}
-(people at their positions then). A clear path *exists within the time limit* when some
-R_n with t_n + ``settle`` no later than the time limit holds a goal pose. Waiting is
-free (R_n ⊂ R_{n+1} where nothing moved in), so a person who stands in the way for a
-while and walks on leaves the way open after they go.
+set R_n of free cells: R_0 is the start, and R_{n+1} is R_n grown inside the cells free
+at t_{n+1} (people at their positions then) by ``speed``·``dt``/``cell`` unit moves of
+one cell in x and y and one heading in ψ (:func:`scipy.ndimage.binary_dilation` with a
+mask, ψ wrapping): the chair cannot jump across an obstacle, and it turns at up to one
+heading a cell. A clear path *exists within the time limit* when some R_n with t_n +
+``settle`` no later than the time limit holds a goal pose. Waiting is free (R_n ⊂
+R_{n+1} where nothing moved in), so a person who stands in the way for a while and walks
+on leaves the way open after they go. Once nobody moves any more the rest is
+connectivity: does a free component hold a reached pose and a goal pose
+(:func:`scipy.ndimage.label`)?
 
 **Generous, not strict.** Every margin is reduced by half a cell's diagonal (the grid
 never makes a pose look blocked that is free), headings are 360°/``headings`` apart
 (a thin obstacle between two of them is not seen), the step box is larger than the
-chair's reach in ``dt`` along every direction, people are tested at the instants t_n
+chair's reach in ``dt`` along every direction (and the time after the last person
+stopped is not counted), people are tested at the instants t_n
 only, and a path through the free space
 may need manoeuvres the planner does not make (a three-point turn): the set of runs
 counted feasible is a superset of those the chair can cross, a hard denominator for the
@@ -154,10 +158,54 @@ def _paste(blocked: np.ndarray, kernel: np.ndarray, i: int, j: int) -> None:
     blocked[:, a0:a1, b0:b1] |= kernel[:, a0 - (i - R):a1 - (i - R), b0 - (j - R):b1 - (j - R)]
 
 
+def _grow(reach: np.ndarray, free: np.ndarray, steps: int) -> np.ndarray:
+    """``reach`` grown by ``steps`` unit moves (one cell in x and y, one heading) inside
+    ``free``: :func:`scipy.ndimage.binary_dilation` with a mask, on the heading axis padded
+    by ``steps`` layers from its other end so that ψ wraps round."""
+    K = reach.shape[0]
+    P = min(steps, K)
+    idx = np.arange(-P, K + P) % K
+    grown = ndimage.binary_dilation(reach[idx], _CUBE, iterations=steps, mask=free[idx])
+    out = grown[P:P + K].copy()
+    out[K - P:] |= grown[:P]
+    out[:P] |= grown[P + K:]
+    return out & free
+
+
+def _joined(reach: np.ndarray, free: np.ndarray, goal: np.ndarray) -> bool:
+    """Does a component of ``free`` (6-connected, ψ wrapping) hold a ``reach`` cell and a
+    ``goal`` cell?"""
+    labels, n = ndimage.label(free)
+    parent = np.arange(n + 1)
+
+    def find(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = int(parent[a])
+        return a
+
+    both = free[0] & free[-1]
+    for la, lb in set(zip(labels[0][both].tolist(), labels[-1][both].tolist(), strict=True)):
+        ra, rb = find(la), find(lb)
+        if ra != rb:
+            parent[ra] = rb
+    start = {find(int(v)) for v in np.unique(labels[reach & free]) if v}
+    return any(find(int(v)) in start for v in np.unique(labels[goal & free]) if v)
+
+
+_CUBE = np.ones((3, 3, 3), bool)
+
+
+def _stops(person) -> float:
+    """When ``person`` stands still for good: the time of the last waypoint that moved."""
+    w = np.asarray(person.waypoints, float)
+    moved = np.flatnonzero(np.hypot(*np.diff(w[:, :2], axis=0).T) > 1e-9)
+    return float(w[moved[-1] + 1, 2]) if len(moved) else 0.0
+
+
 def clear_path_exists(scenario, *, shape: ChairShape = ChairShape(), wall: float = 0.05,
                       person: float = 0.2, cell: float = 0.05, headings: int = 48,
-                      dt: float = 0.5, speed: float = 0.8, turn_rate: float = 1.0,
-                      settle: float = 5.0) -> bool:
+                      dt: float = 0.5, speed: float = 0.8, settle: float = 5.0) -> bool:
     """Whether a footprint-clear way through the doorway exists within the time limit
     (module doc). Generated rooms only (``scenario.room``); no doorway, no way."""
     room, door = scenario.room, scenario.door
@@ -185,22 +233,25 @@ def clear_path_exists(scenario, *, shape: ChairShape = ChairShape(), wall: float
     for p in scenario.people:
         if p.radius not in kernels:
             kernels[p.radius] = _person_kernels(shape, p.radius, person, cell, headings)
-    step = (2 * int(math.ceil(turn_rate * dt / (2 * math.pi / headings))) + 1,
-            *(2 * int(math.ceil(speed * dt / cell)) + 1,) * 2)
-    reach = np.zeros((headings, nx, ny), bool)
+
+    def free_at(tt: float) -> np.ndarray:
+        blocked = np.zeros_like(static_free)
+        for p in scenario.people:
+            cx, cy = room.to_room(np.asarray(p.position(tt), float))
+            _paste(blocked, kernels[p.radius], int(round((cx - x0) / cell - 0.5)),
+                   int(round((cy - y0) / cell - 0.5)))
+        return static_free & ~blocked
+
+    still = max([_stops(p) for p in scenario.people] + [0.0])
+    steps = max(1, int(math.ceil(speed * dt / cell)))
+    reach = np.zeros_like(static_free)
     reach[start] = static_free[start]
     n_steps = int(math.floor((scenario.time_limit - settle) / dt + 1e-9))
-    for n in range(n_steps + 1):
-        if n:
-            reach = ndimage.maximum_filter(reach, size=step,
-                                           mode=("wrap", "constant", "constant"))
-            reach &= static_free
-            blocked = np.zeros_like(reach)
-            for p in scenario.people:
-                cx, cy = room.to_room(np.asarray(p.position(n * dt), float))
-                _paste(blocked, kernels[p.radius], int(round((cx - x0) / cell - 0.5)),
-                       int(round((cy - y0) / cell - 0.5)))
-            reach &= ~blocked
+    for n in range(1, n_steps + 1):
+        tt = n * dt
+        if tt >= still:  # nobody moves any more: the rest is connectivity
+            return _joined(reach, free_at(tt), goal)
+        reach = _grow(reach, free_at(tt), steps)
         if not reach.any():
             return False
         if (reach & goal).any():

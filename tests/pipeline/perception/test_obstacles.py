@@ -73,3 +73,47 @@ def test_a_cell_the_laser_sees_through_is_cleared_and_a_track_fades():
         mem.update(Scan(0.1 * k, _cast(pose, WALLS), ANGLES), pose)
     assert len(mem.people()) == 0
     assert not (np.hypot(*(mem.points() - [1.9, 0.0]).T) < 0.2).any()
+
+
+def test_the_memory_carried_into_another_frame_is_the_same_world():
+    """``moved`` (dead reckoning before the doorway is found, then the SLAM frame): the
+    cells and the tracks, moved by the rigid motion that takes the chair's pose in one
+    frame to its pose in the other, are what the scans give in the new frame."""
+    mem = ObstacleMemory()
+    for k in range(20):
+        t = 0.1 * k
+        pose = (0.1 * k, 0.0, 0.0)
+        mem.update(Scan(t, _cast(pose, WALLS, [(4.0, -0.7 + 0.4 * t, 0.22)]), ANGLES),
+                   np.array(pose))
+    before_pts, before_people = mem.points().copy(), mem.people().copy()
+    here, there = np.array([1.9, 0.0, 0.0]), np.array([0.0, 0.0, 0.0])
+    turn = np.array([-1.0, 2.0, 0.7])  # and a general motion, with a turn
+    mem.moved(here, turn)
+    c, s = math.cos(0.7), math.sin(0.7)
+    R = np.array([[c, -s], [s, c]])
+    expect = (before_pts - here[:2]) @ R.T + turn[:2]
+    got = mem.points()
+    # cells re-keyed in the new frame: two that fall into one are merged (their mean),
+    # so the moved memory and the old one, moved, are within a cell of each other
+    gap = np.hypot(*(got[:, None, :] - expect[None, :, :]).transpose(2, 0, 1))
+    assert gap.min(axis=1).max() < mem.params.cell
+    assert gap.min(axis=0).max() < mem.params.cell
+    p = mem.people()
+    assert np.allclose(p[:, :2], (before_people[:, :2] - here[:2]) @ R.T + turn[:2])
+    assert np.allclose(p[:, 2:4], before_people[:, 2:4] @ R.T)
+    mem.moved(turn, there)  # and back to a frame where the chair is at the origin
+    assert np.allclose(mem.people()[:, :2], before_people[:, :2] - here[:2])
+
+
+def test_a_wall_with_dropouts_is_no_person():
+    """A dropout (nan) between two returns of one wall does not cut it into blobs that
+    the tracker would keep as people (they blocked the doorway of door-middle under 10 %
+    dropouts)."""
+    rng = np.random.default_rng(3)
+    mem = ObstacleMemory()
+    pose = np.array([0.0, 0.0, 0.0])
+    for k in range(20):
+        r = _cast(pose, WALLS + [((3.0, -1.0), (3.0, 1.0))])
+        r[rng.random(r.size) < 0.1] = np.nan
+        mem.update(Scan(0.1 * k, r, ANGLES), pose)
+    assert len(mem.people()) == 0
