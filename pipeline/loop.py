@@ -188,6 +188,7 @@ class DoorCrossing:
         self._search_dir = 1.0  # the search turns left (+1) or right (−1)
         self._people_seen = False  # a person (a confirmed track) was seen while searching
         self._dr = np.zeros(3)  # dead-reckoned axle pose (encoders): the search's frame
+        self._drive_ref = np.zeros(3)  # dead-reckoned pose where the heading was last set
         self._last_cmd = (0.0, 0.0)
         self._door_normal: np.ndarray | None = None
         self._door_radius = cfg.clearance.jamb_radius
@@ -197,6 +198,7 @@ class DoorCrossing:
         self._kept = 0
         self._backed = 0.0
         self._backoff_since: float | None = None  # start of the back-off under way
+        self._backoff_room = 0.0  # how far (total _backed) the back-off under way may go
         self._tracking_since = 0.0
         self._ref: tuple | None = None  # (trajectory, t, its state at t), see _desired
         self._known = Obstacles()
@@ -248,6 +250,8 @@ class DoorCrossing:
         cfg = self.config
         period_uw = self._period_velocity(enc)
         self._dr = motion_poses(self._dr, [period_uw[0]], [period_uw[1]], DT)[-1]
+        if abs(wrap(float(self._dr[2] - self._drive_ref[2]))) > 0.35:
+            self._drive_ref = self._dr.copy()  # turned: what lies behind is unknown again
         if self.started:
             uses_commands = cfg.localization == "slam" and cfg.slam_odometry == "command"
             self.localizer.predict(*(self._last_cmd if uses_commands else period_uw), DT)
@@ -572,17 +576,21 @@ class DoorCrossing:
         waited = t - self.blocked_since
         du = cfg.stop_decel * DT
         u_last, w_last = self._last_cmd
-        if self._backoff_since is None and self._backed < cfg.backoff_distance and (
+        room = min(cfg.backoff_distance, self._room_behind())
+        if self._backoff_since is None and self._backed < room - 0.1 and \
+                abs(self._measured[0]) < 0.05 and (
                 waited > cfg.backoff_after or self._approaching()):
             # make room: someone may be waiting for the chair as it waits for them
             self._backoff_since = t
+            self._backoff_room = self._backed + room
             self.reason = f"{self.reason}; backing off" if self.reason else "backing off"
         if self._backoff_since is not None:
             longest = 2.0 * cfg.backoff_distance / cfg.backoff_speed
-            if self._backed < cfg.backoff_distance and t - self._backoff_since < longest:
+            if self._backed < min(self._backoff_room, cfg.backoff_distance) and \
+                    t - self._backoff_since < longest:
                 self._backed += abs(self._measured[0]) * DT
                 u = max(-cfg.backoff_speed, u_last - du)
-                if self._path_obstructed(min(u, -0.05), 0.0, people=False):
+                if self._path_obstructed(min(u, -0.05), 0.0):
                     # the memory says something is behind: the back-off ends here
                     self._backed = cfg.backoff_distance
                 else:
@@ -596,6 +604,15 @@ class DoorCrossing:
         u = math.copysign(max(0.0, abs(u_last) - du), u_last)
         w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
         return self._command(u, w)
+
+    def _room_behind(self) -> float:
+        """How far the chair may back off into space it knows is clear: the distance it
+        has driven forward along its present heading since it last turned (its body was
+        there; the laser sees only ahead, so what lies behind a chair that turned in place
+        is unknown)."""
+        x, y, psi = (float(v) for v in self._dr)
+        rx, ry, _ = (float(v) for v in self._drive_ref)
+        return max(0.0, (x - rx) * math.cos(psi) + (y - ry) * math.sin(psi) - 0.05)
 
     def _backoff_turn(self, u: float) -> float:
         """Yaw rate while backing off at ``u``: towards the doorway's axis.
