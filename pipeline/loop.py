@@ -188,7 +188,10 @@ class DoorCrossing:
         self._search_dir = 1.0  # the search turns left (+1) or right (−1)
         self._people_seen = False  # a person (a confirmed track) was seen while searching
         self._dr = np.zeros(3)  # dead-reckoned axle pose (encoders): the search's frame
-        self._drive_ref = np.zeros(3)  # dead-reckoned pose where the heading was last set
+        # dead-reckoned pose where the heading was last set; at the start the chair takes
+        # it that it got where it stands driving forward (``backoff_distance`` behind it
+        # is clear: it was put there, or drove there, with room to back)
+        self._drive_ref = np.array([-cfg.backoff_distance - 0.05, 0.0, 0.0])
         self._last_cmd = (0.0, 0.0)
         self._door_normal: np.ndarray | None = None
         self._door_radius = cfg.clearance.jamb_radius
@@ -609,7 +612,7 @@ class DoorCrossing:
         """How far the chair may back off into space it knows is clear: the distance it
         has driven forward along its present heading since it last turned (its body was
         there; the laser sees only ahead, so what lies behind a chair that turned in place
-        is unknown)."""
+        is unknown). At the start it takes ``backoff_distance`` behind it as clear."""
         x, y, psi = (float(v) for v in self._dr)
         rx, ry, _ = (float(v) for v in self._drive_ref)
         return max(0.0, (x - rx) * math.cos(psi) + (y - ry) * math.sin(psi) - 0.05)
