@@ -601,12 +601,33 @@ class DoorCrossing:
             self._backoff_since = None  # backed off: come to rest (below), then replan
             self._backed = max(self._backed, cfg.backoff_distance)
         if urgent:
-            return self._command(0.0, 0.0)
+            return self._command(*self._brake())
         if u_last < 0.0:  # ending a back-off: ease out of it
             return self._command(min(0.0, u_last + du), 0.0)
         u = math.copysign(max(0.0, abs(u_last) - du), u_last)
         w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
         return self._command(u, w)
+
+    def _brake(self) -> tuple[float, float]:
+        """The command of the gentlest stop that keeps the margins: the look-ahead found the
+        motion as it is breaking one. Braking at ``stop_decel``, then 1.0 and 1.4 m/s² (the
+        yaw rate scaled with the speed, so the chair stays on its arc) is tested with the
+        swept footprint to rest; the first that passes is taken, else the chair stops at
+        once (the motors' own limit). An instant stop from 0.7 m/s is a jerk of 7 m/s³ at
+        the control period, above the comfort limit; most stops need not be one."""
+        u0, w0 = (float(v) for v in self._measured)
+        if abs(u0) < 0.03:
+            return 0.0, 0.0
+        for decel in (self.config.stop_decel, 1.0, 1.4):
+            n = int(math.ceil(abs(u0) / (decel * DT)))
+            us = np.array([math.copysign(max(0.0, abs(u0) - decel * DT * (k + 1)), u0)
+                           for k in range(n)])
+            ws = w0 * us / u0
+            poses = motion_poses(self.localizer.pose, us, ws, DT)
+            if first_conflict(poses, self._known.t + DT * np.arange(n + 1), self.body,
+                              self._known).clear:
+                return float(us[0]), float(ws[0])
+        return 0.0, 0.0
 
     def _room_behind(self) -> float:
         """How far the chair may back off into space it knows is clear: the distance it

@@ -25,7 +25,9 @@ until one passes:
    test decides.
 
 Each test holds the people to every pose of the trajectory and the static points to the
-poses the chair drives before its next replan (:func:`.footprint.static_reach`).
+poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
+refuses a plan whose h accelerates by more than 2 m/s² in its first 3 s (:func:`kinked`:
+a replan from a moving state into nodes that fold back).
 
 When none passes, the path is ``blocked`` with a reason that says whether a person or a
 wall is in the way; the loop then waits (paper: "a person temporarily blocking the
@@ -59,6 +61,18 @@ WALKING = 0.25
 #: added to the person margin when a person is drawn into the scan (m): the chair's body
 #: cuts inside the curves of h's path
 GROW = 0.05
+#: most acceleration of h (m/s²) in the first ``KINK_WINDOW`` s of a plan: a replan from
+#: the desired state into nodes that fold back makes a kink the time law cannot slow for
+#: (17 m/s² seen), and the controller answers it with a reverse command (9 m/s³ of jerk)
+KINK_ACCEL = 2.0
+KINK_WINDOW = 3.0
+
+
+def kinked(traj, t0: float) -> bool:
+    """Does h accelerate by more than :data:`KINK_ACCEL` in the first
+    :data:`KINK_WINDOW` s of ``traj`` (sampled every 0.05 s)? Such a plan is not taken."""
+    ts = np.arange(t0, min(t0 + KINK_WINDOW, traj.t0 + traj.duration) + 1e-9, 0.05)
+    return any(float(np.hypot(*traj.state(float(t)).ddh)) > KINK_ACCEL for t in ts)
 
 
 def with_people(scan: Scan, origin: np.ndarray, psi: float, people: np.ndarray,
@@ -137,6 +151,8 @@ class SweptPlanner:
         on every pose, static points on the poses the chair drives before it replans
         (:func:`.footprint.static_reach`; all of them with ``replan_beyond`` None)."""
         traj = path.trajectory
+        if kinked(traj, t0):
+            return Conflict(0, t0, -math.inf)
         poses, ts = trajectory_poses(traj, t0, traj.t0 + traj.duration, psi, self.body)
         reach = static_reach(poses, self.body, path.door, self.replan_beyond, self.last_band)
         return first_conflict_until(poses, ts, self.body, obstacles, reach,

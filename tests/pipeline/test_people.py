@@ -1,13 +1,17 @@
 """People in the way (issue 13): the person presets and a seeded sweep with 0–3 people.
 
-Seeds: the loop was tuned on the door-person presets and the random rooms 0–39 with
-people; the sweep below asserts on the held-out seeds 20000–20499.
+Seeds: the loop was tuned on the door-person presets, the random rooms 0–39 with people
+and the sweep seeds 20000–20099 (the previous held-out range, seen in its failures); the
+sweep below asserts on the held-out seeds 40000–40499, not looked at before these
+assertions were written. Feasibility (is there a footprint-clear way at all, from the
+scenario's truth) is :func:`pipeline.evaluation.feasible.clear_path_exists`.
 """
 
 from __future__ import annotations
 
 import pytest
 
+from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
 from wheelchair_twin.pipeline.evaluation.feasible import clear_path_exists
 from wheelchair_twin.pipeline.evaluation.run import run_scenario
 from wheelchair_twin.pipeline.loop import LoopConfig
@@ -15,11 +19,18 @@ from wheelchair_twin.pipeline.sweeps.gains import GainSet, ScenarioDistribution
 from wheelchair_twin.pipeline.sweeps.runner import make_tasks, run_sweep
 from wheelchair_twin.twin.scenario import load
 
-HELD_OUT = 20000
+HELD_OUT = 40000
+RUNS = 500
+DIST = ScenarioDistribution(person_probability=0.0, people=(0, 3))
+LIMITS = ComfortLimits()  # the defaults of the criteria (evaluation/comfort.py)
 
 
 def _person_contacts(contacts) -> list[str]:
     return [c for c in contacts or () if str(c).startswith("person")]
+
+
+def _wall_contacts(contacts) -> list[str]:
+    return [c for c in contacts or () if not str(c).startswith("person")]
 
 
 @pytest.mark.slow
@@ -31,16 +42,38 @@ def test_person_presets_never_touch_a_person(preset):
         assert m.min_person_clearance_m > 0.0
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair touches a person in some of "
-                   "the 500 held-out runs (20027, 20034, 20127, 20137, 20146, 20157, …); "
-                   "see the closing note of issue 13 for the figures")
-def test_500_random_runs_with_people_touch_no_one():
-    dist = ScenarioDistribution(person_probability=0.0, people=(0, 3))
-    tasks = make_tasks([GainSet("default", LoopConfig())], dist, 500, seed_offset=HELD_OUT)
+@pytest.fixture(scope="module")
+def sweep() -> list[dict]:
+    """The 500 held-out runs with 0–3 people (default gains), each row with ``feasible``."""
+    tasks = make_tasks([GainSet("default", LoopConfig())], DIST, RUNS, seed_offset=HELD_OUT)
     rows = run_sweep(tasks, workers=2).rows
-    assert len(rows) == 500 and not [r["seed"] for r in rows if r.get("error")]
-    assert not [r["seed"] for r in rows if _person_contacts(r.get("contacts"))]
-    feasible = [r for r in rows if clear_path_exists(dist.scenario(r["seed"]))]
+    for r in rows:
+        r["feasible"] = clear_path_exists(DIST.scenario(r["seed"]))
+    return rows
+
+
+@pytest.mark.slow
+def test_500_random_runs_with_people_touch_no_one_and_no_wall(sweep):
+    assert len(sweep) == RUNS and not [r["seed"] for r in sweep if r.get("error")]
+    assert not [r["seed"] for r in sweep if _person_contacts(r.get("contacts"))]
+    assert not [r["seed"] for r in sweep if _wall_contacts(r.get("contacts"))]
+
+
+@pytest.mark.slow
+def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
+    crossed = [r for r in sweep if r["crossed"]]
+    assert len(crossed) > RUNS // 2
+    too_hard = [r["seed"] for r in crossed
+                if r["peak_accel_mps2"] > LIMITS.peak_accel_mps2
+                or r["peak_jerk_mps3"] > LIMITS.peak_jerk_mps3]
+    assert not too_hard
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses about three in four "
+                   "of the runs in which a footprint-clear way exists (target 98 %); see "
+                   "the closing note of issue 13 for the figures")
+def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
+    feasible = [r for r in sweep if r["feasible"]]
     crossed = [r for r in feasible if r["crossed"]]
     assert len(crossed) >= 0.98 * len(feasible), (len(crossed), len(feasible))
