@@ -15,10 +15,11 @@ from contextlib import contextmanager
 
 from wheelchair_twin.pipeline.kernels import JIT, kernels_of
 from wheelchair_twin.pipeline.perception import doorway, features
+from wheelchair_twin.pipeline.planning import footprint
 from wheelchair_twin.pipeline.slam import ekf
 
 #: the modules whose kernels :func:`warm_up` compiles
-KERNEL_MODULES = (features, doorway, ekf)
+KERNEL_MODULES = (features, doorway, ekf, footprint)
 
 
 def _kernels(*modules) -> list:
@@ -120,3 +121,10 @@ def _compile_all() -> None:
     slam.start(f, door)
     slam.predict(0.1, 0.0, 0.1)
     slam.update(f, door)
+    body = footprint.Body(0.25, 0.75, 0.31, 0.7)
+    h = np.column_stack((np.linspace(0.7, 1.5, 5), np.zeros(5)))
+    psi = footprint.headings(h, 0.0, body.a)
+    poses = np.column_stack((h[:, 0] - body.a * np.cos(psi), h[:, 1], psi))
+    known = footprint.Obstacles(np.array([[2.0, 1.0]]), np.array([0.05]),
+                                np.array([[2.0, -1.0, 0.0, 0.0, 0.22, 0.0]]))
+    footprint.first_conflict(poses, 0.1 * np.arange(5), body, known)
