@@ -357,6 +357,8 @@ def first_conflict_until(poses: np.ndarray, times: np.ndarray, body: Body,
     if static_poses >= len(poses):
         return first_conflict(poses, times, body, obstacles, relax=relax, spare=spare)
     k = max(int(static_poses), 1)
+    if not len(obstacles.people):  # walls only: on the poses they are tested on
+        return first_conflict(poses[:k], times[:k], body, obstacles, relax=relax, spare=spare)
     walls = first_conflict(poses[:k], times[:k], body, Obstacles(
         obstacles.points, obstacles.margins, np.zeros((0, 6)), obstacles.t,
         obstacles.person_margin, obstacles.horizon, obstacles.growth),
