@@ -3,7 +3,11 @@
 :class:`DoorCrossing` is the pipeline as it would run on the chair: it sees the laser scan
 and the encoders, nothing else (paper Fig. 1). Its phases:
 
-``search``  no doorway yet: turn slowly in place (up to one turn) looking for one. The
+``search``  no doorway yet: turn slowly in place (up to one turn; up to
+            ``search_timeout`` s when people were seen, as one may hide the doorway)
+            looking for one, each turn tested with the swept footprint against the
+            obstacle memory (kept in a dead-reckoned frame until the SLAM starts; the
+            other way round, or wait, when it is not free). The
             SLAM starts at the first doorway detected, its frame the chair's pose then
             (paper §II-D), and the chair sets off; the doorway must then be *confirmed in
             the SLAM frame* — seen at the same place in 3 scans
@@ -25,11 +29,15 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             swept footprint: people on every pose, walls and jambs on the poses the
             chair drives before its next replan (:func:`planning.footprint.static_reach`);
 ``wait``    the planner reports the doorway blocked (a person in it) or something is
-            right in front of the chair: brake, keep replanning; after
-            ``backoff_after`` s back off slowly by ``backoff_distance`` (a person may be
-            waiting for the chair to make room, or the chair has nosed into a wall or a
-            jamb). A back-off, once begun, runs to its end (or for at most twice its
-            nominal time, should the chair not get back); it turns the chair towards
+            right in front of the chair: brake (for the look-ahead, the gentlest stop
+            that keeps the margins), keep replanning; after ``backoff_after`` s, or at
+            once when a person comes towards the chair, back off slowly by
+            ``backoff_distance`` (a person may be waiting for the chair to make room, or
+            the chair has nosed into a wall or a jamb) — from rest, and no farther than
+            the chair drove forward along its heading since it last turned (the space
+            behind is known clear only there). A back-off, once begun, runs to its end
+            (or for at most twice its nominal time, should the chair not get back); it
+            turns the chair towards
             the doorway's axis (the line through the doorway along its normal), so that
             it sets off again lined up with the doorway, and it turns only when the
             footprint check finds the turning footprint free — otherwise it backs
