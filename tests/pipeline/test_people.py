@@ -49,7 +49,31 @@ def sweep() -> list[dict]:
     rows = run_sweep(tasks, workers=2).rows
     for r in rows:
         r["feasible"] = clear_path_exists(DIST.scenario(r["seed"]))
+    _report(rows)
     return rows
+
+
+def _report(rows: list[dict]) -> None:
+    """The sweep's figures (``pytest -s`` shows them): runs, contacts, crossed of the
+    feasible, waits, peak jerk and acceleration of the crossed runs."""
+    import numpy as np
+
+    feasible = [r for r in rows if r["feasible"]]
+    crossed = [r for r in rows if r["crossed"]]
+    waited = [r["wait_s"] for r in rows if (r.get("wait_s") or 0) > 0]
+    jerk = np.array([r["peak_jerk_mps3"] for r in crossed], float)
+    acc = np.array([r["peak_accel_mps2"] for r in crossed], float)
+    print(f"\n{len(rows)} runs (seeds {HELD_OUT}–{HELD_OUT + RUNS - 1}), "
+          f"{sum(bool(r.get('error')) for r in rows)} errors; person contacts in "
+          f"{sum(bool(_person_contacts(r.get('contacts'))) for r in rows)}, wall contacts in "
+          f"{sum(bool(_wall_contacts(r.get('contacts'))) for r in rows)}; crossed "
+          f"{sum(r['crossed'] for r in feasible)} of {len(feasible)} with a way "
+          f"({100.0 * sum(r['crossed'] for r in feasible) / max(len(feasible), 1):.1f} %), "
+          f"{len(crossed)} of {len(rows)} in all; waited in {len(waited)} "
+          f"(median {np.median(waited) if waited else 0:.0f} s, max "
+          f"{max(waited, default=0):.0f} s); crossed runs' peak jerk median "
+          f"{np.median(jerk):.1f}, p95 {np.percentile(jerk, 95):.1f}, max {jerk.max():.1f} "
+          f"m/s³, peak acceleration median {np.median(acc):.2f}, max {acc.max():.2f} m/s²")
 
 
 @pytest.mark.slow
