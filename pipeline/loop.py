@@ -620,8 +620,10 @@ class DoorCrossing:
         """The command of the gentlest stop that keeps the margins: the look-ahead found the
         motion as it is breaking one. Braking at ``stop_decel``, then 1.0 and 1.4 m/s² (the
         yaw rate scaled with the speed, so the chair stays on its arc) is tested with the
-        swept footprint to rest; the first that passes is taken, else the chair stops at
-        once (the motors' own limit). An instant stop from 0.7 m/s is a jerk of 7 m/s³ at
+        swept footprint to rest, every margin grown by ``clearance.spare`` (the chair
+        does not follow a braking command exactly; without it two gentle stops ended
+        against a wall); the first that passes is taken, else the chair stops at once
+        (the motors' own limit). An instant stop from 0.7 m/s is a jerk of 7 m/s³ at
         the control period, above the comfort limit; most stops need not be one."""
         u0, w0 = (float(v) for v in self._measured)
         if abs(u0) < 0.03:
@@ -633,7 +635,7 @@ class DoorCrossing:
             ws = w0 * us / u0
             poses = motion_poses(self.localizer.pose, us, ws, DT)
             if first_conflict(poses, self._known.t + DT * np.arange(n + 1), self.body,
-                              self._known).clear:
+                              self._known, spare=self.config.clearance.spare).clear:
                 return float(us[0]), float(ws[0])
         return 0.0, 0.0
 
