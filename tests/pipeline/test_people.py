@@ -83,10 +83,6 @@ def test_500_random_runs_with_people_run_and_touch_no_wall(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: in run 40227 the chair backs off (0.12 "
-                   "m/s) into a person it never saw — they stood by a wall (no blob: a "
-                   "cluster needs both neighbours farther) and walked behind the laser's "
-                   "line; see the closing note of issue 13")
 def test_500_random_runs_with_people_touch_no_one(sweep):
     assert not [r["seed"] for r in sweep if _person_contacts(r.get("contacts"))]
 
