@@ -476,18 +476,18 @@ class DoorCrossing:
         traj = self.path.trajectory
         return self._trajectory_conflict(traj, t, traj.t0 + traj.duration - t).clear
 
-    def _path_obstructed(self, u: float, w: float, people: bool = True) -> bool:
-        """The look-ahead: would the footprint, moved along the measured (u, ω) for
-        ``lookahead`` seconds (0.1 s steps) from the estimated pose, break a margin of
-        the swept-footprint test (walls and jambs from the memory, people predicted)?
-        Then brake: the trajectory was tested when planned and every period since, but the
-        chair is where it is, not where it was meant to be, and people move. Without
-        ``people`` only the static memory counts (backing off: what is behind)."""
-        n = max(1, int(round(self.config.lookahead / DT)))
-        poses = motion_poses(self.localizer.pose, np.full(n, u), np.full(n, w), DT)
-        known = self._known if people else replace(self._known, people=np.zeros((0, 6)))
-        return not first_conflict(poses, known.t + DT * np.arange(n + 1), self.body,
-                                  known).clear
+    def _path_obstructed(self, u: float, w: float, seconds: float | None = None) -> bool:
+        """The look-ahead: would the footprint, moved along (u, ω) for ``seconds``
+        (default ``lookahead``; 0.1 s steps) from the chair's pose in the memory's frame
+        (the SLAM estimate; dead reckoning while searching), break a margin of the
+        swept-footprint test (walls and jambs from the memory, people predicted)? Then
+        brake: the trajectory was tested when planned and every period since, but the
+        chair is where it is, not where it was meant to be, and people move."""
+        n = max(1, int(round((self.config.lookahead if seconds is None else seconds) / DT)))
+        pose = self.localizer.pose if self.started else self._dr
+        poses = motion_poses(pose, np.full(n, u), np.full(n, w), DT)
+        return not first_conflict(poses, self._known.t + DT * np.arange(n + 1), self.body,
+                                  self._known).clear
 
     def _approaching(self) -> bool:
         """Is a tracked person within ``approach_range`` of the chair and coming closer
@@ -551,22 +551,15 @@ class DoorCrossing:
             self.phase = Phase.DONE
             return self._command(0.0, 0.0)
         w = cfg.search_turn_rate * self._search_dir
-        if self._turn_blocked(w):
-            if self._turn_blocked(-w):
+        ahead = cfg.search_lookahead
+        if self._path_obstructed(0.0, w, ahead):
+            if self._path_obstructed(0.0, -w, ahead):
                 self.reason = "someone beside the chair: waiting to turn"
                 return self._command(0.0, 0.0)
             self._search_dir, w = -self._search_dir, -w
         self.reason = ""
         self._searched += abs(w) * DT
         return self._command(0.0, w)
-
-    def _turn_blocked(self, w: float) -> bool:
-        """Would turning in place at ``w`` for ``search_lookahead`` s break a margin of the
-        swept-footprint test (the dead-reckoned frame's memory and people)?"""
-        n = max(1, int(round(self.config.search_lookahead / DT)))
-        poses = motion_poses(self._dr, np.zeros(n), np.full(n, w), DT)
-        return not first_conflict(poses, self._known.t + DT * np.arange(n + 1), self.body,
-                                  self._known).clear
 
     def _wait(self, t: float, reason: str, scan: Scan | None) -> tuple[float, float]:
         """Stop and wait: gently (``stop_decel``) for a blocked path, at once for an

@@ -84,6 +84,13 @@ def _grid(scenario, cell: float):
     return X, Y, x0, y0
 
 
+def _start_in_room(scenario) -> tuple[float, float, float]:
+    """The chair's start pose (x, y, ψ) in the room's frame."""
+    room = scenario.room
+    sx, sy = room.to_room(np.asarray(scenario.start[:2], float))
+    return float(sx), float(sy), float(scenario.start[2]) - room.rotation
+
+
 def _static_solid(scenario, X, Y) -> np.ndarray:
     """Walls (outside the rooms, the door wall but its opening) and furniture, room frame."""
     room = scenario.room
@@ -208,10 +215,9 @@ def clear_path_exists(scenario, *, shape: ChairShape = ChairShape(), wall: float
                       dt: float = 0.5, speed: float = 0.8, settle: float = 5.0) -> bool:
     """Whether a footprint-clear way through the doorway exists within the time limit
     (module doc). Generated rooms only (``scenario.room``); no doorway, no way."""
-    room, door = scenario.room, scenario.door
-    if room is None or door is None:
+    if scenario.room is None or scenario.door is None:
         return False
-    X, Y, x0, y0 = _grid(scenario, cell)
+    room, (X, Y, x0, y0) = scenario.room, _grid(scenario, cell)
     nx, ny = X.shape
     D, t = room.depth, room.wall_thickness
     static_free = ~_blocked(_static_solid(scenario, X, Y), _kernels(shape, wall, cell,
@@ -224,8 +230,7 @@ def clear_path_exists(scenario, *, shape: ChairShape = ChairShape(), wall: float
     goal = (Y[None, :, :] + low[:, None, None] > D + t + 0.02) & static_free
     if not goal.any():
         return False
-    (sx, sy), spsi = room.to_room(np.asarray(scenario.start[:2], float)), \
-        float(scenario.start[2]) - room.rotation
+    sx, sy, spsi = _start_in_room(scenario)
     start = (int(round((spsi % (2 * math.pi)) / (2 * math.pi) * headings)) % headings,
              min(max(int((sx - x0) / cell), 0), nx - 1),
              min(max(int((sy - y0) / cell), 0), ny - 1))
@@ -264,16 +269,14 @@ def disc_path_exists(scenario, *, half_width: float = 0.31, wall: float = 0.05,
                      step: float = 1.0, settle: float = 15.0, beyond: float = 0.6) -> bool:
     """The older test (module doc): a disc of radius ``half_width`` whose centre (the
     footprint's centre at the start) reaches ``beyond`` past the door line."""
-    room, door = scenario.room, scenario.door
-    if room is None or door is None:
+    if scenario.room is None or scenario.door is None:
         return False
-    X, Y, x0, y0 = _grid(scenario, cell)
+    room, (X, Y, x0, y0) = scenario.room, _grid(scenario, cell)
     nx, ny = X.shape
     D, t = room.depth, room.wall_thickness
     free_static = ndimage.distance_transform_edt(~_static_solid(scenario, X, Y)) * cell \
         > half_width + wall
-    sx, sy = room.to_room(np.asarray(scenario.start[:2], float))
-    spsi = float(scenario.start[2]) - room.rotation
+    sx, sy, spsi = _start_in_room(scenario)
     centre = (sx + 0.25 * math.cos(spsi), sy + 0.25 * math.sin(spsi))
     i0 = min(max(int((centre[0] - x0) / cell), 0), nx - 1)
     j0 = min(max(int((centre[1] - y0) / cell), 0), ny - 1)
