@@ -34,12 +34,43 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
+#: how long a signal that landed inside a ctypes callback waits before it is delivered again
+REDELIVERY_S = 0.05
+
+
+def _in_ctypes_callback(frame) -> bool:
+    """Whether the interrupted Python code is a callback that C code called through ctypes
+    — in this package, llvmlite's object-cache hooks, which numba's compiler runs while it
+    compiles or loads a kernel. An exception raised there cannot unwind: ctypes prints
+    "Exception ignored on calling ctypes callback function" with its traceback and the C
+    code carries on."""
+    while frame is not None:
+        if "llvmlite" in frame.f_code.co_filename:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _redeliver(signum: int) -> None:
+    import os
+
+    if not _state["sealed"]:
+        os.kill(os.getpid(), signum)
+
+
 def _handler(signum: int, frame) -> None:
     if _state["sealed"]:
         return
     _state["signum"] = signum
-    if _state["raise"]:
-        raise Interrupted(signum)
+    if not _state["raise"]:
+        return
+    if _in_ctypes_callback(frame):
+        # not here: the same signal again in a moment, until it lands where it can unwind
+        t = threading.Timer(REDELIVERY_S, _redeliver, (signum,))
+        t.daemon = True
+        t.start()
+        return
+    raise Interrupted(signum)
 
 
 def install() -> None:
