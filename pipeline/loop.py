@@ -448,6 +448,10 @@ class DoorCrossing:
         path.trajectory = traj
         conflict = self.planner.test(path, t, pose_h[2], self._known)
         if not conflict.clear:
+            self.planner.attempts = []
+            moves = self.planner.motions(pose_h, door_g, n, start, t, self._known)
+            if moves is not None:
+                return moves
             path.trajectory = None
             path.blocked = True
             path.reason = ("a person in the doorway's way (final approach)" if conflict.person

@@ -15,11 +15,11 @@ from contextlib import contextmanager
 
 from wheelchair_twin.pipeline.kernels import JIT, kernels_of
 from wheelchair_twin.pipeline.perception import doorway, features
-from wheelchair_twin.pipeline.planning import footprint
+from wheelchair_twin.pipeline.planning import footprint, lattice
 from wheelchair_twin.pipeline.slam import ekf
 
 #: the modules whose kernels :func:`warm_up` compiles
-KERNEL_MODULES = (features, doorway, ekf, footprint)
+KERNEL_MODULES = (features, doorway, ekf, footprint, lattice)
 
 
 def _kernels(*modules) -> list:
@@ -128,3 +128,5 @@ def _compile_all() -> None:
     known = footprint.Obstacles(np.array([[2.0, 1.0]]), np.array([0.05]),
                                 np.array([[2.0, -1.0, 0.0, 0.0, 0.22, 0.0]]))
     footprint.first_conflict(poses, 0.1 * np.arange(5), body, known)
+    lattice.search(poses[0], np.array([2.0, 0.0]), np.array([1.0, 0.0]), body, known, 0.0,
+                   params=lattice.LatticeParams(max_expansions=20))

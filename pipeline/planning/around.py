@@ -23,6 +23,9 @@ until one passes:
    or a shorter 0.6 m one). h is holonomic (J(ψ) is invertible, paper eq. 1): from rest
    the spline may leave in any direction, towards the via point; the swept-footprint
    test decides.
+5. the chair's own motions (:mod:`.lattice`): a hybrid-A* search over its arcs and turns
+   in place that keeps every margin, turned into nodes of h (after a search that found
+   nothing, the next one ``LATTICE_EVERY`` s later: it takes up to tens of ms).
 
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
@@ -51,6 +54,7 @@ from wheelchair_twin.pipeline.planning.footprint import (
     trajectory_poses,
 )
 from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
+from wheelchair_twin.pipeline.planning.lattice import LatticeParams, h_nodes, search
 from wheelchair_twin.pipeline.planning.trajectory import DesiredState, Limits, build_trajectory
 from wheelchair_twin.twin.observation import Scan
 
@@ -66,6 +70,8 @@ GROW = 0.05
 #: (17 m/s² seen), and the controller answers it with a reverse command (9 m/s³ of jerk)
 KINK_ACCEL = 2.0
 KINK_WINDOW = 3.0
+#: s between two searches of the chair's motions (candidate 5) after one found nothing
+LATTICE_EVERY = 1.0
 
 
 def kinked(traj, t0: float) -> bool:
@@ -144,6 +150,8 @@ class SweptPlanner:
         self.planners = [FrontierPlanner(params, limits)] + [
             FrontierPlanner(replace(params, margin=params.margin + m), limits) for m in WIDER]
         self.attempts: list[Attempt] = []  # of the latest plan, for views and tests
+        self.lattice = LatticeParams(node_spacing=params.delta_d)
+        self._lattice_at = -math.inf
 
     def test(self, path: Path, t0: float, psi: float, obstacles: Obstacles) -> Conflict:
         """The swept-footprint test of ``path``'s whole trajectory from ``t0``, the chair's
@@ -199,6 +207,10 @@ class SweptPlanner:
             if conflict.clear:
                 return path
             person = person or conflict.person
+        path = self.motions(pose_h, door, door_normal if door_normal is not None
+                            else blocked.normal, start, t0, obstacles)
+        if path is not None:
+            return path
         out = Path(blocked.nodes, blocked.door_index, blocked.door, blocked.normal,
                    frontier_nodes=blocked.frontier_nodes)
         out.blocked = True
@@ -210,6 +222,41 @@ class SweptPlanner:
         else:
             out.reason = "no path keeps the whole chair clear (swept footprint)"
         return out
+
+    def motions(self, pose_h: np.ndarray, door: np.ndarray, normal: np.ndarray,
+                start: DesiredState | None, t0: float, obstacles: Obstacles) -> Path | None:
+        """Candidate 5 (module doc): a path of h from the chair's own motions that passes
+        the test, or None (none found, or searched less than ``LATTICE_EVERY`` s ago)."""
+        if t0 - self._lattice_at < LATTICE_EVERY:
+            return None
+        a = self.body.a
+        x, y, psi = (float(v) for v in pose_h)
+        axle = np.array([x - a * math.cos(psi), y - a * math.sin(psi), psi])
+        door = np.asarray(door, float)
+        n = np.asarray(normal, float) / math.hypot(*normal)
+        poses = search(axle, door, n, self.body, obstacles, t0,
+                       self.clearance.spare, self.lattice)
+        if poses is None or len(poses) < 2:
+            self._lattice_at = t0
+            self.attempts.append(Attempt("own motions", Path(np.zeros((0, 2)), 0, door.copy(),
+                                                             n), None))
+            return None
+        nodes = h_nodes(poses, a, self.lattice.node_spacing)
+        h0 = np.array([x, y]) if start is None else np.asarray(start.h, float)
+        # from rest h leaves the way the first motion moves it (sideways in a turn in
+        # place), not along the chair's heading
+        first = h_nodes(poses, a, 0.05)[0] - h0
+        traj = build_trajectory(np.vstack([h0, nodes]), self.limits, t0=t0, start=start,
+                                heading=float(math.atan2(first[1], first[0])),
+                                slow_points=door[None, :])
+        path = Path(nodes, int(np.argmin(np.hypot(*(nodes - door).T))), door.copy(), n,
+                    trajectory=traj)
+        conflict = self.test(path, t0, psi, obstacles)
+        self.attempts.append(Attempt("own motions", path, conflict))
+        if conflict.clear:
+            return path
+        self._lattice_at = t0
+        return None
 
     def _detours(self, pose_h, door, door_normal, start, t0, obstacles: Obstacles,
                  template: Path):

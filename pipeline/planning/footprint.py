@@ -246,6 +246,56 @@ def _first_conflict(ax, ay, ps, ts, rear, front, half, px, py, pm, q, t0, horizo
     return -1, least, -1
 
 
+@kernel
+def _moves_conflict(x, y, psi, rel, dts, t, rear, front, half, px, py, pm, q, t0, horizon,
+                    growth):
+    """For each move m (its poses ``rel[m]`` = dx, dy, dψ in the frame of the pose (x, y,
+    ψ), at ``t + dts[m]``): whether a pose of it breaks a margin (1) and its least slack."""
+    c0, s0 = math.cos(psi), math.sin(psi)
+    n_moves, n_poses = rel.shape[0], rel.shape[1]
+    # the points that any pose of any move can come within its margin of
+    reach = 0.0
+    for m in range(n_moves):
+        for k in range(n_poses):
+            d = math.sqrt(rel[m, k, 0] ** 2 + rel[m, k, 1] ** 2)
+            if d > reach:
+                reach = d
+    reach += math.sqrt(max(rear, front) ** 2 + half * half)
+    near = np.empty(px.size, np.int64)
+    n_near = 0
+    for j in range(px.size):
+        r2 = (reach + pm[j]) ** 2
+        if (px[j] - x) ** 2 + (py[j] - y) ** 2 <= r2:
+            near[n_near] = j
+            n_near += 1
+    hit = np.zeros(n_moves, np.int64)
+    least = np.full(n_moves, 1e9)
+    for m in range(n_moves):
+        dt = t + dts[m] - t0
+        if dt < 0.0:
+            dt = 0.0
+        tau = dt if dt < horizon else horizon
+        for k in range(n_poses):
+            ax = x + c0 * rel[m, k, 0] - s0 * rel[m, k, 1]
+            ay = y + s0 * rel[m, k, 0] + c0 * rel[m, k, 1]
+            c, s = math.cos(psi + rel[m, k, 2]), math.sin(psi + rel[m, k, 2])
+            for jj in range(n_near):
+                j = near[jj]
+                slack = _rect_gap(c, s, ax, ay, rear, front, half, px[j], py[j]) - pm[j]
+                if slack < least[m]:
+                    least[m] = slack
+            for i in range(q.shape[0]):
+                gap = _rect_gap(c, s, ax, ay, rear, front, half, q[i, 0] + q[i, 2] * tau,
+                                q[i, 1] + q[i, 3] * tau)
+                slack = gap - q[i, 4] - q[i, 5] * tau - q[i, 6]
+                if slack < least[m]:
+                    least[m] = slack
+            if least[m] < 0.0:
+                hit[m] = 1
+                break
+    return hit, least
+
+
 @dataclass(frozen=True)
 class Conflict:
     """Result of a swept-footprint test: ``index`` of the first pose that breaks a margin
@@ -278,24 +328,20 @@ def gaps(pose: np.ndarray, points: np.ndarray, body: Body) -> np.ndarray:
     return out
 
 
-def first_conflict(poses: np.ndarray, times: np.ndarray, body: Body,
-                   obstacles: Obstacles, relax: bool = True, spare: float = 0.0) -> Conflict:
-    """Test the chair's rectangle at each axle pose (k, 3) = (x, y, ψ), at ``times`` (k,),
-    against ``obstacles`` (module doc). Static points beyond the reach of every pose
-    (bounding box grown by the rectangle's reach and the largest margin) are left out.
-
-    With ``relax`` a margin that the first pose already breaks is lowered to the gap at
-    that pose: a motion may then leave a wall or a person it is too close to, but never
-    come closer (the chair is not stuck where a person walked up to it). ``spare`` is
-    added to every margin first (a new plan must clear by more than the current one
-    has to keep clear: without that hysteresis a plan that barely passes fails the
-    next period's test and the chair stops and starts)."""
+def prepared(poses: np.ndarray, times: np.ndarray, body: Body, obstacles: Obstacles,
+             relax: bool = True, spare: float = 0.0, region: np.ndarray | None = None):
+    """The kernel's inputs for a test of motions from ``poses[0]`` at ``times[0]``: x and
+    y of the static points within reach of the poses (or of the box of ``region``, rows
+    of poses), their margins + ``spare``, and the people's rows (x, y, vx, vy, radius,
+    growth, margin) — the margins relaxed at the first pose as :func:`first_conflict`
+    says."""
     poses = as_f64(poses).reshape(-1, 3)
     times = as_f64(times).reshape(-1)
+    box = poses if region is None else np.vstack([poses, as_f64(region).reshape(-1, 3)])
     pts, marg = obstacles.points, obstacles.margins
-    if len(pts) and len(poses):
+    if len(pts) and len(box):
         grow = body.reach + (float(marg.max()) if len(marg) else 0.0) + 1e-6
-        lo, hi = poses[:, :2].min(axis=0) - grow, poses[:, :2].max(axis=0) + grow
+        lo, hi = box[:, :2].min(axis=0) - grow, box[:, :2].max(axis=0) + grow
         near = (pts[:, 0] > lo[0]) & (pts[:, 0] < hi[0]) & (pts[:, 1] > lo[1]) & \
             (pts[:, 1] < hi[1])
         pts, marg = pts[near], marg[near]
@@ -311,13 +357,65 @@ def first_conflict(poses: np.ndarray, times: np.ndarray, body: Body,
             dt = max(float(times[0]) - obstacles.t, 0.0)
             tau = min(dt, obstacles.horizon)
             centre = q[:, :2] + q[:, 2:4] * tau
-            room = gaps(poses[0], centre, body) - q[:, 4] - q[:, 5] * tau - 1e-3
-            q[:, 6] = np.minimum(q[:, 6], np.maximum(room, -1.0))
+            room = np.maximum(gaps(poses[0], centre, body) - q[:, 4] - q[:, 5] * tau - 1e-3,
+                              -1.0)
+            near = room < q[:, 6]
+            # a person already nearer than the margin: no nearer to where they are
+            # predicted to be (their outline's growth left out, else a chair at rest
+            # beside someone standing could never leave but faster than it grows)
+            q[near, 6] = room[near] + q[near, 5] * tau
+            q[near, 5] = 0.0
+    return (np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]),
+            np.ascontiguousarray(marg), np.ascontiguousarray(q))
+
+
+def conflict_of_prepared(poses: np.ndarray, times: np.ndarray, body: Body,
+                         inputs: tuple, obstacles: Obstacles) -> tuple[int, float, int]:
+    """The kernel on inputs made once by :func:`prepared` (a search testing many short
+    motions against the same obstacles): (first pose breaking a margin or −1, least
+    slack, 0 static / 1 person / −1)."""
+    px, py, pm, q = inputs
+    k, slack, kind = _first_conflict(
+        np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]),
+        np.ascontiguousarray(poses[:, 2]), as_f64(times), body.rear, body.front, body.half,
+        px, py, pm, q, float(obstacles.t), float(obstacles.horizon), float(obstacles.growth))
+    return int(k), float(slack), int(kind)
+
+
+def moves_conflict(pose: tuple[float, float, float], rel: np.ndarray, dts: np.ndarray,
+                   t: float, body: Body, inputs: tuple,
+                   obstacles: Obstacles) -> tuple[np.ndarray, np.ndarray]:
+    """Test short motions from ``pose`` (axle x, y, ψ) at time ``t``: ``rel`` (moves,
+    poses, 3) each move's poses in the frame of ``pose``, ``dts`` (moves,) how much
+    later each takes place; ``inputs`` from :func:`prepared`. Returns (moves,) whether
+    each breaks a margin, and each one's least slack (m)."""
+    px, py, pm, q = inputs
+    return _moves_conflict(float(pose[0]), float(pose[1]), float(pose[2]), rel, as_f64(dts),
+                           float(t), body.rear, body.front, body.half, px, py, pm, q,
+                           float(obstacles.t), float(obstacles.horizon),
+                           float(obstacles.growth))
+
+
+def first_conflict(poses: np.ndarray, times: np.ndarray, body: Body,
+                   obstacles: Obstacles, relax: bool = True, spare: float = 0.0) -> Conflict:
+    """Test the chair's rectangle at each axle pose (k, 3) = (x, y, ψ), at ``times`` (k,),
+    against ``obstacles`` (module doc). Static points beyond the reach of every pose
+    (bounding box grown by the rectangle's reach and the largest margin) are left out.
+
+    With ``relax`` a margin that the first pose already breaks is lowered to the gap at
+    that pose: a motion may then leave a wall or a person it is too close to, but never
+    come closer (the chair is not stuck where a person walked up to it); such a
+    person's outline does not grow with the prediction's age. ``spare`` is
+    added to every margin first (a new plan must clear by more than the current one
+    has to keep clear: without that hysteresis a plan that barely passes fails the
+    next period's test and the chair stops and starts)."""
+    poses = as_f64(poses).reshape(-1, 3)
+    times = as_f64(times).reshape(-1)
+    px, py, marg, q = prepared(poses, times, body, obstacles, relax, spare)
     k, slack, kind = _first_conflict(
         np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]),
         np.ascontiguousarray(poses[:, 2]), times, body.rear, body.front, body.half,
-        np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), marg,
-        np.ascontiguousarray(q), float(obstacles.t), float(obstacles.horizon),
+        px, py, marg, q, float(obstacles.t), float(obstacles.horizon),
         float(obstacles.growth))
     return Conflict(int(k), float(times[k]) if k >= 0 else math.inf, float(slack),
                     kind == 1)

@@ -1,0 +1,98 @@
+"""The search over the chair's own motions (pipeline/planning/lattice.py), on hand-placed
+doorways and people (not the twin's rooms): it finds a slanted way in where the straight
+crossing meets a person, keeps every margin along the poses it returns, its h nodes give
+a trajectory that the swept-footprint test passes, and it finds nothing where there is no
+way."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wheelchair_twin.pipeline.planning.footprint import (
+    Body,
+    Clearance,
+    Obstacles,
+    first_conflict,
+    trajectory_poses,
+)
+from wheelchair_twin.pipeline.planning.lattice import h_nodes, search
+from wheelchair_twin.pipeline.planning.trajectory import build_trajectory
+
+BODY = Body(rear=0.25, front=0.75, half=0.31, a=0.7)
+DOOR, NORMAL = np.array([0.0, 3.0]), np.array([0.0, 1.0])
+
+
+def _room(width: float = 0.9) -> np.ndarray:
+    """Points of a wall along y = 3 (0.12 m thick) with a doorway of ``width`` at x = 0,
+    and side walls at x = ±2.5 from y = −1 to 5."""
+    half = 0.5 * width
+    xs = np.concatenate([np.arange(-2.5, -half + 1e-9, 0.03), np.arange(half, 2.5, 0.03)])
+    wall = np.vstack([np.column_stack((xs, np.full_like(xs, 3.0))),
+                      np.column_stack((xs, np.full_like(xs, 3.12)))])
+    ys = np.arange(-1.0, 5.0, 0.03)
+    sides = np.vstack([np.column_stack((np.full_like(ys, -2.5), ys)),
+                       np.column_stack((np.full_like(ys, 2.5), ys))])
+    return np.vstack([wall, sides])
+
+
+def _obstacles(people: list[tuple[float, float]]) -> Obstacles:
+    pts = _room()
+    cl = Clearance()
+    obs = Obstacles(pts, people=np.array([[x, y, 0.0, 0.0, 0.25, 0.05] for x, y in people])
+                    .reshape(-1, 6), person_margin=cl.person)
+    obs.static_margins(DOOR, cl, 0.7, NORMAL, (1.0, 1.0))
+    return obs
+
+
+def _straight_crossing(obs: Obstacles, start: np.ndarray) -> bool:
+    h0 = start[:2] + BODY.a * np.array([math.cos(start[2]), math.sin(start[2])])
+    pts = np.vstack([h0, [0.0, 1.4], [0.0, 2.2], DOOR, [0.0, 4.4]])
+    traj = build_trajectory(pts, heading=float(start[2]))
+    poses, ts = trajectory_poses(traj, 0.0, traj.duration, float(start[2]), BODY)
+    return first_conflict(poses, ts, BODY, obs, spare=0.05).clear
+
+
+def test_a_slanted_way_in_past_a_person_on_the_doorways_axis():
+    start = np.array([0.0, 0.0, math.pi / 2])
+    obs = _obstacles([(0.45, 1.6)])  # near the axis, 1.4 m before the door line
+    assert _straight_crossing(_obstacles([]), start)  # without them: the straight way
+    assert not _straight_crossing(obs, start)
+    poses = search(start, DOOR, NORMAL, BODY, obs, 0.0, spare=0.05)
+    assert poses is not None
+    # every pose keeps every margin (+ spare) and the last one is through the doorway
+    assert first_conflict(poses, np.zeros(len(poses)), BODY, obs, spare=0.05).clear
+    c, s = math.cos(poses[-1, 2]), math.sin(poses[-1, 2])
+    rear = poses[-1, :2] - BODY.rear * np.array([c, s])
+    assert rear[1] - BODY.half * abs(c) > 3.0 + 0.4
+    # the nodes of h along it make a trajectory that passes the test the loop makes
+    nodes = h_nodes(poses, BODY.a, 0.2)
+    h0 = start[:2] + BODY.a * np.array([0.0, 1.0])
+    assert np.all(np.hypot(*np.diff(np.vstack([h0, nodes]), axis=0).T) <= 0.2 + 1e-9)
+    traj = build_trajectory(np.vstack([h0, nodes]), heading=start[2],
+                            slow_points=DOOR[None, :])
+    tp, ts = trajectory_poses(traj, 0.0, traj.duration, float(start[2]), BODY)
+    assert first_conflict(tp, ts, BODY, obs).clear
+
+
+def test_no_way_when_a_person_stands_in_the_doorway_or_it_is_too_narrow():
+    start = np.array([0.0, 0.0, math.pi / 2])
+    assert search(start, DOOR, NORMAL, BODY, _obstacles([(0.0, 3.05)]), 0.0,
+                  spare=0.05) is None
+    narrow = Obstacles(_room(0.6))
+    narrow.static_margins(DOOR, Clearance(), 0.7, NORMAL, (1.0, 1.0))
+    assert search(start, DOOR, NORMAL, BODY, narrow, 0.0) is None
+
+
+def test_a_turn_aside_just_beyond_the_door():
+    """A person standing 1.6 m beyond the door line, 0.4 m off its axis: the chair must
+    turn out of the doorway's axis as soon as it is through."""
+    start = np.array([0.0, 0.5, math.pi / 2])
+    obs = _obstacles([(0.4, 4.6)])
+    assert not _straight_crossing(obs, start)
+    poses = search(start, DOOR, NORMAL, BODY, obs, 0.0, spare=0.05)
+    assert poses is not None
+    assert first_conflict(poses, np.zeros(len(poses)), BODY, obs, spare=0.05).clear
+    beyond = poses[poses[:, 1] > 3.6]
+    assert beyond[:, 0].min() < -0.1  # turned away from the person's side
