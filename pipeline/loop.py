@@ -449,7 +449,7 @@ class DoorCrossing:
         conflict = self.planner.test(path, t, pose_h[2], self._known)
         if not conflict.clear:
             self.planner.attempts = []
-            moves = self.planner.motions(pose_h, door_g, n, start, t, self._known)
+            moves = self.planner.motions(scan, pose_h, door_g, n, start, t, self._known)
             if moves is not None:
                 return moves
             path.trajectory = None
@@ -566,8 +566,8 @@ class DoorCrossing:
         return self._command(0.0, w)
 
     def _wait(self, t: float, reason: str, scan: Scan | None) -> tuple[float, float]:
-        """Stop and wait: gently (``stop_decel``) for a blocked path, at once for an
-        obstacle in the look-ahead; back off after ``backoff_after`` s, or at once when a
+        """Stop and wait: gently (``stop_decel``, on the arc it was driving) for a blocked
+        path, at once for an obstacle in the look-ahead; back off after ``backoff_after`` s, or at once when a
         person comes towards the chair (module doc)."""
         self.phase = Phase.WAIT
         if reason != "backing off":
@@ -610,7 +610,10 @@ class DoorCrossing:
         if u_last < 0.0:  # ending a back-off: ease out of it
             return self._command(min(0.0, u_last + du), 0.0)
         u = math.copysign(max(0.0, abs(u_last) - du), u_last)
-        w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
+        if abs(u_last) > 0.02:  # on the arc it was driving (straightening it ran a chair
+            w = w_last * u / u_last  # coasting off a curve into the wall it was leaving)
+        else:
+            w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
         return self._command(u, w)
 
     def _brake(self) -> tuple[float, float]:

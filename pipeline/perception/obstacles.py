@@ -15,7 +15,12 @@ through it and its evidence drops by ``clear_step``; a cell at zero is forgotten
 is one farther than ``keep_radius`` from the chair (a rolling window). Cells behind the
 fan are neither marked nor cleared: they are the memory. A cell counts as an obstacle
 once it has ``occupied`` hits or was hit in this scan; a person walking by marks each
-cell once or twice and leaves no trail, one standing still is remembered like a wall.
+cell once or twice and leaves no trail, one standing still is remembered like a wall —
+with one difference: a cell last marked by the blob of a confirmed track (a person
+standing) is forgotten once it lies inside the fan, hidden by something nearer (every
+beam at its bearing ends before it), and has not been hit for ``person_cell_fade`` s (the
+person who stood there behind a jamb or beyond the doorway may have gone, and a wall
+made of them would close the doorway for good). Beside and behind the chair it is kept.
 
 **People** — detection and tracking of moving objects (DATMO) as in laser people
 trackers: the scan is cut into clusters where neighbouring ranges jump by more than
@@ -71,6 +76,7 @@ class MemoryParams:
     moving_speed: float = 0.25
     straight: float = 0.025
     max_sigma: float = 0.15  # m: most a track's outline grows by its position's 1-σ
+    person_cell_fade: float = 4.0  # s a person's cell hidden inside the fan is kept
 
 
 @dataclass
@@ -102,6 +108,8 @@ class ObstacleMemory:
         self.count = np.zeros(0)  # hits per cell (for the mean)
         self.evidence = np.zeros(0, np.int64)
         self.fresh = np.zeros(0, bool)  # hit by the latest scan
+        self.personal = np.zeros(0, bool)  # last hit by a standing person's blob
+        self.hit_t = np.zeros(0)  # time of the last hit
         self.tracks: list[Track] = []
         self.assigned: list[tuple[Track, tuple[int, int]]] = []  # (track, its blob's beams)
         self.t = 0.0
@@ -155,7 +163,12 @@ class ObstacleMemory:
             np.maximum.at(ev, inv, self.evidence)
             fresh = np.zeros(uk.size, bool)
             np.logical_or.at(fresh, inv, self.fresh)
+            personal = np.ones(uk.size, bool)
+            np.logical_and.at(personal, inv, self.personal)
+            hit_t = np.full(uk.size, -np.inf)
+            np.maximum.at(hit_t, inv, self.hit_t)
             self.keys, self.evidence, self.fresh = uk, ev, fresh
+            self.personal, self.hit_t = personal, hit_t
         B = np.zeros((4, 4))
         B[:2, :2] = B[2:, 2:] = R
         for tr in self.tracks:
@@ -185,14 +198,14 @@ class ObstacleMemory:
         gy = oy + rf * np.sin(ang + psi)
 
         blobs = self._blobs(r, finite, gx, gy, ox, oy)
-        moving_beams = self._track(blobs, r, ang, psi, ox, oy, t, dt, scan)
+        moving_beams, standing_beams = self._track(blobs, r, ang, psi, ox, oy, t, dt, scan)
         mark = finite & ~moving_beams
-        self._clear(r, ang, psi, ox, oy, scan)
-        self._mark(gx[mark], gy[mark])
+        self._clear(r, ang, psi, ox, oy, scan, t)
+        self._mark(gx[mark], gy[mark], standing_beams[mark], t)
         self._forget(x, y)
 
     # ---------------------------------------------------------------- static memory
-    def _mark(self, gx: np.ndarray, gy: np.ndarray) -> None:
+    def _mark(self, gx: np.ndarray, gy: np.ndarray, personal: np.ndarray, t: float) -> None:
         p = self.params
         self.fresh[:] = False
         if gx.size == 0:
@@ -204,6 +217,7 @@ class ObstacleMemory:
         sx = np.bincount(inv, gx, uk.size)
         sy = np.bincount(inv, gy, uk.size)
         n = np.bincount(inv, None, uk.size)
+        who = np.bincount(inv, personal.astype(float), uk.size) >= n  # all hits a person's
         pos = np.searchsorted(self.keys, uk)
         pos_c = np.minimum(pos, max(self.keys.size - 1, 0))
         old = (self.keys.size > 0) & (self.keys[pos_c] == uk) if self.keys.size else \
@@ -214,6 +228,8 @@ class ObstacleMemory:
         self.count[i] += n[old]
         self.evidence[i] = np.minimum(self.evidence[i] + 1, p.max_evidence)
         self.fresh[i] = True
+        self.personal[i] = who[old]
+        self.hit_t[i] = t
         new = ~old
         if new.any():
             at = pos[new]
@@ -222,8 +238,10 @@ class ObstacleMemory:
             self.count = np.insert(self.count, at, n[new])
             self.evidence = np.insert(self.evidence, at, 1)
             self.fresh = np.insert(self.fresh, at, True)
+            self.personal = np.insert(self.personal, at, who[new])
+            self.hit_t = np.insert(self.hit_t, at, t)
 
-    def _clear(self, r, ang, psi, ox, oy, scan: Scan) -> None:
+    def _clear(self, r, ang, psi, ox, oy, scan: Scan, t: float) -> None:
         p = self.params
         if self.keys.size == 0 or r.size < 3:
             return
@@ -245,6 +263,13 @@ class ObstacleMemory:
         through = k[beyond > rng[k] + p.clear_tol]
         if through.size:
             self.evidence[through] -= p.clear_step
+        # a standing person's cell hidden inside the fan for long: gone (module doc);
+        # hidden: the beams at its bearing all end nearer (a dropout hides nothing)
+        rn = np.where(np.isnan(r), np.inf, r)
+        nearer = np.maximum(np.maximum(rn[j - 1], rn[j]), rn[j + 1]) < rng[k] - p.clear_tol
+        stale = k[nearer & self.personal[k] & (t - self.hit_t[k] > p.person_cell_fade)]
+        if stale.size:
+            self.evidence[stale] = 0
 
     def _forget(self, x: float, y: float) -> None:
         p = self.params
@@ -258,6 +283,7 @@ class ObstacleMemory:
             self.keys, self.sums, self.count = self.keys[keep], self.sums[keep], \
                 self.count[keep]
             self.evidence, self.fresh = self.evidence[keep], self.fresh[keep]
+            self.personal, self.hit_t = self.personal[keep], self.hit_t[keep]
 
     # ---------------------------------------------------------------- people
     def _blobs(self, r, finite, gx, gy, ox, oy) -> list[tuple[np.ndarray, int, int]]:
@@ -312,7 +338,8 @@ class ObstacleMemory:
         return out
 
     def _track(self, blobs, r, ang, psi, ox, oy, t, dt, scan: Scan) -> np.ndarray:
-        """Predict, associate, update, fade; the beams of moving blobs (a mask)."""
+        """Predict, associate, update, fade; the beams of moving blobs and those of the
+        standing blobs of confirmed tracks (two masks)."""
         p = self.params
         q = p.accel_sigma ** 2
         F = np.eye(4)
@@ -346,6 +373,7 @@ class ObstacleMemory:
         H = np.zeros((2, 4))
         H[0, 0] = H[1, 1] = 1.0
         moving = np.zeros(r.size, bool)
+        standing = np.zeros(r.size, bool)
         keep: list[Track] = []
         self.assigned = []
         for i, tr in enumerate(self.tracks):
@@ -359,8 +387,8 @@ class ObstacleMemory:
                 tr.hits += 1
                 tr.misses = 0
                 tr.seen = t
-                if tr.hits >= p.confirm and tr.speed > p.moving_speed:
-                    moving[a0:b0 + 1] = True
+                if tr.hits >= p.confirm:
+                    (moving if tr.speed > p.moving_speed else standing)[a0:b0 + 1] = True
                 keep.append(tr)
                 self.assigned.append((tr, (a0, b0)))
                 continue
@@ -382,7 +410,7 @@ class ObstacleMemory:
             P0 = np.diag([p.meas_sigma ** 2, p.meas_sigma ** 2, 1.0, 1.0])
             keep.append(Track(np.array([b[0], b[1], 0.0, 0.0]), P0, float(b[2]), t, seen=t))
         self.tracks = keep
-        return moving
+        return moving, standing
 
     def _seen_through(self, tr: Track, r, ang, psi, ox, oy, scan: Scan) -> bool:
         """Does the laser see past the place where ``tr`` is predicted?"""

@@ -54,7 +54,7 @@ from wheelchair_twin.pipeline.planning.footprint import (
     trajectory_poses,
 )
 from wheelchair_twin.pipeline.planning.frontier import FrontierPlanner, Path, PlannerParams
-from wheelchair_twin.pipeline.planning.lattice import LatticeParams, h_nodes, search
+from wheelchair_twin.pipeline.planning.lattice import LatticeParams, View, h_nodes, search
 from wheelchair_twin.pipeline.planning.trajectory import DesiredState, Limits, build_trajectory
 from wheelchair_twin.twin.observation import Scan
 
@@ -207,7 +207,7 @@ class SweptPlanner:
             if conflict.clear:
                 return path
             person = person or conflict.person
-        path = self.motions(pose_h, door, door_normal if door_normal is not None
+        path = self.motions(scan, pose_h, door, door_normal if door_normal is not None
                             else blocked.normal, start, t0, obstacles)
         if path is not None:
             return path
@@ -223,7 +223,7 @@ class SweptPlanner:
             out.reason = "no path keeps the whole chair clear (swept footprint)"
         return out
 
-    def motions(self, pose_h: np.ndarray, door: np.ndarray, normal: np.ndarray,
+    def motions(self, scan: Scan, pose_h: np.ndarray, door: np.ndarray, normal: np.ndarray,
                 start: DesiredState | None, t0: float, obstacles: Obstacles) -> Path | None:
         """Candidate 5 (module doc): a path of h from the chair's own motions that passes
         the test, or None (none found, or searched less than ``LATTICE_EVERY`` s ago)."""
@@ -234,8 +234,8 @@ class SweptPlanner:
         axle = np.array([x - a * math.cos(psi), y - a * math.sin(psi), psi])
         door = np.asarray(door, float)
         n = np.asarray(normal, float) / math.hypot(*normal)
-        poses = search(axle, door, n, self.body, obstacles, t0,
-                       self.clearance.spare, self.lattice)
+        poses = search(axle, door, n, self.body, obstacles, t0, self.clearance.spare,
+                       self.lattice, View.of(scan, axle))
         if poses is None or len(poses) < 2:
             self._lattice_at = t0
             self.attempts.append(Attempt("own motions", Path(np.zeros((0, 2)), 0, door.copy(),

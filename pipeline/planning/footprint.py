@@ -247,10 +247,14 @@ def _first_conflict(ax, ay, ps, ts, rear, front, half, px, py, pm, q, t0, horizo
 
 
 @kernel
-def _moves_conflict(x, y, psi, rel, dts, t, rear, front, half, px, py, pm, q, t0, horizon,
-                    growth):
-    """For each move m (its poses ``rel[m]`` = dx, dy, dψ in the frame of the pose (x, y,
-    ψ), at ``t + dts[m]``): whether a pose of it breaks a margin (1) and its least slack."""
+def moves_conflict(x, y, psi, rel, dts, t, rear, front, half, px, py, pm, q, t0, horizon,
+                   growth):
+    """The test of short motions from the axle pose (x, y, ψ), for a search that expands
+    many: for each move m (its poses ``rel[m]`` = dx, dy, dψ in the frame of that pose,
+    at time ``t + dts[m]``), whether a pose of it breaks a margin (1, else 0) and its
+    least slack (m). ``px, py, pm, q``: the static points, their margins and the people's
+    rows as :func:`prepared` makes them; ``t0, horizon, growth``: as :class:`Obstacles`.
+    Only the points within reach of the moves are looked at."""
     c0, s0 = math.cos(psi), math.sin(psi)
     n_moves, n_poses = rel.shape[0], rel.shape[1]
     # the points that any pose of any move can come within its margin of
@@ -369,33 +373,6 @@ def prepared(poses: np.ndarray, times: np.ndarray, body: Body, obstacles: Obstac
             np.ascontiguousarray(marg), np.ascontiguousarray(q))
 
 
-def conflict_of_prepared(poses: np.ndarray, times: np.ndarray, body: Body,
-                         inputs: tuple, obstacles: Obstacles) -> tuple[int, float, int]:
-    """The kernel on inputs made once by :func:`prepared` (a search testing many short
-    motions against the same obstacles): (first pose breaking a margin or −1, least
-    slack, 0 static / 1 person / −1)."""
-    px, py, pm, q = inputs
-    k, slack, kind = _first_conflict(
-        np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]),
-        np.ascontiguousarray(poses[:, 2]), as_f64(times), body.rear, body.front, body.half,
-        px, py, pm, q, float(obstacles.t), float(obstacles.horizon), float(obstacles.growth))
-    return int(k), float(slack), int(kind)
-
-
-def moves_conflict(pose: tuple[float, float, float], rel: np.ndarray, dts: np.ndarray,
-                   t: float, body: Body, inputs: tuple,
-                   obstacles: Obstacles) -> tuple[np.ndarray, np.ndarray]:
-    """Test short motions from ``pose`` (axle x, y, ψ) at time ``t``: ``rel`` (moves,
-    poses, 3) each move's poses in the frame of ``pose``, ``dts`` (moves,) how much
-    later each takes place; ``inputs`` from :func:`prepared`. Returns (moves,) whether
-    each breaks a margin, and each one's least slack (m)."""
-    px, py, pm, q = inputs
-    return _moves_conflict(float(pose[0]), float(pose[1]), float(pose[2]), rel, as_f64(dts),
-                           float(t), body.rear, body.front, body.half, px, py, pm, q,
-                           float(obstacles.t), float(obstacles.horizon),
-                           float(obstacles.growth))
-
-
 def first_conflict(poses: np.ndarray, times: np.ndarray, body: Body,
                    obstacles: Obstacles, relax: bool = True, spare: float = 0.0) -> Conflict:
     """Test the chair's rectangle at each axle pose (k, 3) = (x, y, ψ), at ``times`` (k,),
@@ -422,7 +399,8 @@ def first_conflict(poses: np.ndarray, times: np.ndarray, body: Body,
 
 
 def static_reach(poses: np.ndarray, body: Body, door: np.ndarray | None,
-                 replan_beyond: float | None, last_band: float) -> int:
+                 replan_beyond: float | None, last_band: float,
+                 stop_room: float = 0.3) -> int:
     """How many of ``poses`` (axle poses along a trajectory of h, the first now) the
     *static* points must be tested on: all of them, unless the chair will replan before
     it drives the rest. The loop replans at each frontier node while h is farther than
@@ -431,7 +409,10 @@ def static_reach(poses: np.ndarray, body: Body, door: np.ndarray | None,
     followed only up to where h comes within ``replan_beyond``; beyond that a later plan,
     made from nearer and lined up with the doorway, is tested against the walls and jambs
     then in view (and the last one, from within ``replan_beyond + last_band``, on all of
-    its poses). People are always tested on every pose (:func:`first_conflict_until`)."""
+    its poses), and ``stop_room`` m of h's travel past that point: the replan there may
+    find no way, and the chair must then stop on poses the test has passed (from 0.7 m/s
+    at 1 m/s² it needs 0.25 m; a plan tested only up to the replan point drove a chair
+    into a wall). People are always tested on every pose (:func:`first_conflict_until`)."""
     poses = np.asarray(poses, float).reshape(-1, 3)
     if door is None or replan_beyond is None or not len(poses):
         return len(poses)
@@ -442,7 +423,10 @@ def static_reach(poses: np.ndarray, body: Body, door: np.ndarray | None,
     if d[0] <= replan_beyond + last_band:
         return len(poses)
     inside = np.flatnonzero(d <= replan_beyond)
-    return len(poses) if not len(inside) else int(inside[0]) + 1
+    if not len(inside):
+        return len(poses)
+    travel = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(h, axis=0).T))))
+    return int(np.flatnonzero(travel <= travel[inside[0]] + stop_room + 1e-9)[-1]) + 1
 
 
 def first_conflict_until(poses: np.ndarray, times: np.ndarray, body: Body,

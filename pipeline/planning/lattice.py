@@ -18,9 +18,18 @@ the times a nominal ``speed`` would bring the chair there), expanded in order of
 plus ``near_cost`` per metre driven with less than ``near`` m of slack) plus a heuristic
 (the axle's distance to the doorway's centre and on to the goal depth beyond it). A
 cell of ``cell`` m and 2π/``headings`` rad keeps the first (cheapest) pose that reached
-it. The goal: every corner of the rectangle at least ``depth`` m beyond the door line,
-within ``lateral`` m of the doorway's axis (what the straight crossing's end gives:
-h ``beyond`` m past the line).
+it. The goal: every corner of the rectangle at least ``depth`` m beyond the door line
+(as far as the straight crossing's end puts the rear), the axle within ``lateral`` m of
+the doorway's axis. The search looks within ``margin_box`` m of the chair, the doorway
+and the goal, for at most ``max_expansions`` poses.
+
+**Only into what the laser sees.** The rooms the memory holds are the walls and people it
+saw; free space it never saw is not known to be free (a person standing beside the chair
+since the start, behind the laser's line, is in no memory). So along every arc the
+rectangle's front edge (its two corners and its middle) must stay inside what the current
+scan sees — nearer than the return of its beam — or inside the chair's footprint now: the
+rest of the body follows where the front edge went. Turns in place at the start are
+tested against the memory only, as the loop's own search turn is.
 
 **Into a trajectory.** h = axle + a (cos ψ, sin ψ) along the motions (paper eq. 1; the
 heading equation of :mod:`.footprint` gives back the same poses from h's path), taken
@@ -39,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wheelchair_twin.pipeline.kernels import kernel
-from wheelchair_twin.pipeline.planning.footprint import Body, Obstacles, _moves_conflict, prepared
+from wheelchair_twin.pipeline.planning.footprint import Body, Obstacles, moves_conflict, prepared
 
 
 @dataclass(frozen=True)
@@ -58,9 +67,9 @@ class LatticeParams:
     near: float = 0.1
     near_cost: float = 2.0
     depth: float = 0.45
-    lateral: float = 0.6
+    lateral: float = 1.0
     margin_box: float = 2.0
-    max_expansions: int = 6000
+    max_expansions: int = 10000
     node_spacing: float = 0.2
 
 
@@ -85,10 +94,12 @@ def _spin(x: float, y: float, psi: float, dpsi: float, n: int) -> np.ndarray:
 
 def search(pose: np.ndarray, door: np.ndarray, normal: np.ndarray, body: Body,
            obstacles: Obstacles, t0: float, spare: float = 0.0,
-           params: LatticeParams = LatticeParams()) -> np.ndarray | None:
+           params: LatticeParams = LatticeParams(),
+           view: View | None = None) -> np.ndarray | None:
     """Axle poses (k, 3), ``params.sample`` m apart, from ``pose`` (axle x, y, ψ) to a
     goal pose beyond the doorway (module doc), every one keeping the margins of
-    ``obstacles`` (+ ``spare``); None when the search finds none."""
+    ``obstacles`` (+ ``spare``) and, given the scan's ``view``, driving only into what
+    it sees; None when the search finds none."""
     p = params
     x0, y0, psi0 = (float(v) for v in pose)
     door = np.asarray(door, float)
@@ -105,12 +116,15 @@ def search(pose: np.ndarray, door: np.ndarray, normal: np.ndarray, body: Body,
     rel, lengths, costs, spins = _moves(body, p)
     travel = np.where(spins != 0.0, p.turn * body.a, lengths)  # m, for the people's times
     px, py, pm, q = inputs
+    if view is None:  # nothing to stay inside of: everything counts as seen
+        view = View(x0, y0, psi0, -math.pi, 2.0 * math.pi, np.full(2, np.inf))
     goal, parent, move, xs, ys, ps = _astar(
         x0, y0, psi0, door, n, side, p.depth, p.lateral, body.rear, body.front, body.half,
         lo, hi, p.cell, p.headings, rel, costs, spins, travel, p.speed, p.near,
         p.near_cost * np.maximum(lengths, p.sample), px, py, pm, q, float(t0),
         float(obstacles.t), float(obstacles.horizon), float(obstacles.growth),
-        p.max_expansions)
+        p.max_expansions, float(view.x), float(view.y), float(view.psi), float(view.first),
+        float(view.step), np.ascontiguousarray(np.nan_to_num(view.ranges, nan=0.0)))
     if goal < 0:
         return None
     chain = []
@@ -133,7 +147,7 @@ def search(pose: np.ndarray, door: np.ndarray, normal: np.ndarray, body: Body,
 @kernel
 def _astar(x0, y0, psi0, door, n, side, depth, lateral, rear, front, half, lo, hi, cell,
            headings, rel, costs, spins, travel, speed, near, near_cost, px, py, pm, q, t0, t_obs,
-           horizon, growth, max_expansions):
+           horizon, growth, max_expansions, vx, vy, vpsi, a0, da, ranges):
     """The search of :func:`search` (module doc) on arrays: returns the goal node (−1:
     none), each node's parent and move, and the nodes' poses. A move m from node i takes
     place ``(travel so far + travel[m]) / speed`` s after ``t0`` (the people's
@@ -175,11 +189,15 @@ def _astar(x0, y0, psi0, door, n, side, depth, lateral, rear, front, half, lo, h
         if deepest >= depth and abs((x - door[0]) * side[0] + (y - door[1]) * side[1]) \
                 <= lateral:
             return i, parent[:count], move[:count], xs[:count], ys[:count], ps[:count]
-        hit, slack = _moves_conflict(x, y, psi, rel, (ls[i] + travel) / speed,
-                                     t0, rear, front, half, px, py, pm, q, t_obs, horizon,
-                                     growth)
+        hit, slack = moves_conflict(x, y, psi, rel, (ls[i] + travel) / speed,
+                                    t0, rear, front, half, px, py, pm, q, t_obs, horizon,
+                                    growth)
         for m in range(n_moves):
             if hit[m] == 1:
+                continue
+            if spins[m] == 0.0 and not _leads_into_view(
+                    x, y, c, s, rel[m], rear, front, half, x0, y0, psi0, vx, vy, vpsi, a0,
+                    da, ranges):
                 continue
             # turns in place only before the chair drives off, and never back
             if spins[m] != 0.0 and (last[i] * spins[m] < 0.0 or (i > 0 and last[i] == 0.0)):
@@ -205,6 +223,38 @@ def _astar(x0, y0, psi0, door, n, side, depth, lateral, rear, front, half, lo, h
 
 
 @kernel
+def _leads_into_view(x, y, c, s, rel, rear, front, half, x0, y0, psi0, vx, vy, vpsi, a0,
+                     da, ranges):
+    """Does the front edge of the rectangle (its corners and middle) stay, at every pose
+    of the move ``rel`` from (x, y; cos, sin), inside what the laser sees from (vx, vy)
+    with heading ``vpsi`` (beams from ``a0`` every ``da``; a point counts as seen when it is
+    nearer than its beam's return, 2 cm to spare) or inside the chair's start
+    footprint (grown by 5 cm)?"""
+    c0, s0 = math.cos(psi0), math.sin(psi0)
+    n = ranges.size
+    for k in range(rel.shape[0]):
+        ax = x + c * rel[k, 0] - s * rel[k, 1]
+        ay = y + s * rel[k, 0] + c * rel[k, 1]
+        cp, sp = math.cos(math.atan2(s, c) + rel[k, 2]), math.sin(math.atan2(s, c) + rel[k, 2])
+        for side in (-1.0, 0.0, 1.0):
+            px = ax + cp * front - sp * side * half
+            py = ay + sp * front + cp * side * half
+            lx = c0 * (px - x0) + s0 * (py - y0)
+            ly = -s0 * (px - x0) + c0 * (py - y0)
+            if -rear - 0.05 <= lx <= front + 0.05 and abs(ly) <= half + 0.05:
+                continue
+            dx, dy = px - vx, py - vy
+            b = math.atan2(dy, dx) - vpsi
+            b = (b + math.pi) % (2.0 * math.pi) - math.pi
+            i = int(round((b - a0) / da))
+            if i < 0 or i >= n:
+                return False
+            if math.sqrt(dx * dx + dy * dy) >= ranges[i] - 0.02:
+                return False
+    return True
+
+
+@kernel
 def _to_goal(x, y, door, n, reach):
     """The heuristic: the axle's way to the doorway's centre, then on to ``reach`` past
     the door line (0 once there)."""
@@ -212,6 +262,31 @@ def _to_goal(x, y, door, n, reach):
     if along < 0.0:
         return math.sqrt((x - door[0]) ** 2 + (y - door[1]) ** 2) + reach
     return max(0.0, reach - along)
+
+
+@dataclass(frozen=True)
+class View:
+    """What the laser sees now: its origin (x, y) and heading ψ in the search's frame, its
+    beams from ``first`` every ``step`` rad, and their ``ranges`` (inf: free out to the
+    laser's range; nan, a dropout: nothing along that beam counts as seen)."""
+
+    x: float
+    y: float
+    psi: float
+    first: float
+    step: float
+    ranges: np.ndarray
+
+    @classmethod
+    def of(cls, scan, axle: np.ndarray) -> View:
+        """The view of ``scan`` taken with the axle at ``axle`` (x, y, ψ)."""
+        x, y, psi = (float(v) for v in axle)
+        c, s = math.cos(psi), math.sin(psi)
+        mx, my = (float(v) for v in scan.mount)
+        ang = np.asarray(scan.angles, float)
+        return cls(x + c * mx - s * my, y + s * mx + c * my, psi, float(ang[0]),
+                   float((ang[-1] - ang[0]) / max(len(ang) - 1, 1)),
+                   np.asarray(scan.ranges, float))
 
 
 def _moves(body: Body, p: LatticeParams):

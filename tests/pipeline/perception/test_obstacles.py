@@ -117,3 +117,45 @@ def test_a_wall_with_dropouts_is_no_person():
         r[rng.random(r.size) < 0.1] = np.nan
         mem.update(Scan(0.1 * k, r, ANGLES), pose)
     assert len(mem.people()) == 0
+
+
+def test_a_hidden_person_is_forgotten_a_hidden_wall_is_not():
+    """A person stands 3 m ahead beside a box, then a second person steps in front of
+    both and stays (the chair at rest sees neither the first person's place nor the box
+    again). After ``person_cell_fade`` s the first person's cells are gone — they may
+    have walked off behind the one in front — and the box's are kept: the memory holds
+    walls it cannot see, not people."""
+    mem = ObstacleMemory()
+    pose = np.array([0.0, 0.0, 0.0])
+    box = [((3.0, 0.35), (3.0, 0.75))]  # a flat face, 0.55 m to the left of the person
+    first = (3.0, -0.05, 0.22)
+    for k in range(20):
+        mem.update(Scan(0.1 * k, _cast(pose, WALLS + box, [first]), ANGLES), pose)
+    assert len(mem.people()) == 1
+
+    def near(p, r=0.25):
+        pts = mem.points()
+        return int((np.hypot(*(pts - p).T) < r).sum())
+
+    assert near((2.8, -0.05)) > 0 and near((3.0, 0.55)) > 0
+    blocker = [((1.5, -0.5), (1.5, 0.9))]  # a board carried in front of both, and held
+    fade = mem.params.person_cell_fade
+    for k in range(20, 20 + int(10 * (fade + 1.0))):
+        mem.update(Scan(0.1 * k, _cast(pose, WALLS + box + blocker, [first]), ANGLES), pose)
+    assert near((2.8, -0.05)) == 0  # the hidden person: forgotten
+    assert near((3.0, 0.55)) > 0  # the hidden box: kept
+
+
+def test_a_person_beside_the_chair_is_kept_out_of_the_fan():
+    """The chair drives past a person standing 0.8 m to its side: once they are behind
+    the fan their cells stay in the memory, however long ago they were seen."""
+    mem = ObstacleMemory()
+    person = (1.5, -0.6, 0.22)
+    for k in range(25):
+        pose = np.array([0.1 * k, 0.0, 0.0])
+        mem.update(Scan(0.1 * k, _cast(pose, WALLS, [person]), ANGLES), pose)
+    pose = np.array([2.4, 0.0, 0.0])
+    for k in range(25, 25 + int(10 * (mem.params.person_cell_fade + 2.0))):
+        mem.update(Scan(0.1 * k, _cast(pose, WALLS, [person]), ANGLES), pose)
+    pts = mem.points()
+    assert (np.hypot(*(pts - [1.5, -0.45]).T) < 0.25).any()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from wheelchair_twin.pipeline.planning.footprint import (
     Body,
@@ -96,3 +97,44 @@ def test_a_turn_aside_just_beyond_the_door():
     assert first_conflict(poses, np.zeros(len(poses)), BODY, obs, spare=0.05).clear
     beyond = poses[poses[:, 1] > 3.6]
     assert beyond[:, 0].min() < -0.1  # turned away from the person's side
+
+
+@pytest.mark.parametrize("door_y", [0.5, 1.0])
+def test_it_drives_only_into_what_the_laser_sees(door_y):
+    """A doorway to the chair's left in a wall 3 m away, and a person standing just left
+    of the chair, behind the laser's line since the start: in no memory. Searching with
+    everything counted as seen, the chair swings left through where they stand or within
+    5 cm of them; with the scan's view its front edge stays in the fan: it drives forward
+    first and keeps its distance, or (the doorway right beside it) finds no way yet."""
+    from wheelchair_twin.pipeline.planning.footprint import gaps
+    from wheelchair_twin.pipeline.planning.lattice import View
+
+    ys = np.concatenate([np.arange(-3.0, door_y - 0.45, 0.03),
+                         np.arange(door_y + 0.45, 5.0, 0.03)])
+    wall = np.column_stack((np.full_like(ys, -3.0), ys))
+    obs = Obstacles(wall)
+    obs.static_margins(np.array([-3.0, door_y]), Clearance(), 0.7, np.array([-1.0, 0.0]))
+    start = np.array([0.0, 0.0, math.pi / 2])
+    person = np.array([-0.75, -0.1])  # 0.44 m left of the chair's side, beside its axle
+    angles = np.radians(np.arange(-90, 91))
+    laser = start[:2] + 0.62 * np.array([0.0, 1.0])
+    # what the fan sees: the door wall (x = −3) on the left half but through the
+    # doorway, open elsewhere
+    cos, sin = np.cos(angles + math.pi / 2), np.sin(angles + math.pi / 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(cos < -1e-9, -3.0 / cos, np.inf)
+        y_hit = laser[1] + t * sin
+    ranges = np.where(np.abs(y_hit - door_y) < 0.45, np.inf, t)
+    view = View(float(laser[0]), float(laser[1]), math.pi / 2, float(angles[0]),
+                float(angles[1] - angles[0]), ranges)
+
+    def least_gap(poses):
+        return min(float(gaps(p, person[None, :], BODY)[0]) for p in poses) - 0.22
+
+    blind = search(start, np.array([-3.0, door_y]), np.array([-1.0, 0.0]), BODY, obs, 0.0)
+    assert blind is not None and least_gap(blind) < 0.05
+    seeing = search(start, np.array([-3.0, door_y]), np.array([-1.0, 0.0]), BODY, obs, 0.0,
+                    view=view)
+    if door_y >= 1.0:
+        assert seeing is not None
+    assert seeing is None or least_gap(seeing) > 0.2
