@@ -27,11 +27,14 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             the curvature, which the chair feels as jerk. Plans and the current
             trajectory (``check_ahead`` s of it, every period) are tested with the
             swept footprint: people on every pose, walls and jambs on the poses the
-            chair drives before its next replan (:func:`planning.footprint.static_reach`);
+            chair drives before its next replan and 0.3 m on (room to stop;
+            :func:`planning.footprint.static_reach`);
 ``wait``    the planner reports the doorway blocked (a person in it) or something is
             right in front of the chair: brake (for the look-ahead, the gentlest stop
-            that keeps the margins), keep replanning; after ``backoff_after`` s, or at
-            once when a person comes towards the chair, back off slowly by
+            that keeps the margins), keep replanning; after ``backoff_after`` s (only
+            where no person was ever seen: blind behind, a timed back-off once drove a
+            waiting chair into a person who had walked behind it), or at once when a
+            person comes towards the chair, back off slowly by
             ``backoff_distance`` (a person may be waiting for the chair to make room, or
             the chair has nosed into a wall or a jamb) — from rest, and no farther than
             the chair drove forward along its heading since it last turned (the space
@@ -195,6 +198,7 @@ class DoorCrossing:
         self._search_time = 0.0  # s spent searching
         self._search_dir = 1.0  # the search turns left (+1) or right (−1)
         self._people_seen = False  # a person (a confirmed track) was seen while searching
+        self._met_people = False  # a person (a confirmed track) was seen at all
         self._dr = np.zeros(3)  # dead-reckoned axle pose (encoders): the search's frame
         # dead-reckoned pose where the heading was last set; at the start the chair takes
         # it that it got where it stands driving forward (``backoff_distance`` behind it
@@ -384,6 +388,7 @@ class DoorCrossing:
         self._known = known
         self._walkers = [(a, b) for tr, (a, b) in self.memory.assigned
                          if tr.hits >= cfg.memory.confirm and tr.speed > WALKING]
+        self._met_people |= len(known.people) > 0
 
     def _desired(self, traj, t: float) -> DesiredState:
         """``traj.state(t)``, kept for the snapshot of the same step."""
@@ -585,9 +590,11 @@ class DoorCrossing:
         du = cfg.stop_decel * DT
         u_last, w_last = self._last_cmd
         room = min(cfg.backoff_distance, self._room_behind())
+        # the timed back-off only where no one was seen: it is blind behind, and one
+        # backed a waiting chair into a person who had walked behind it unseen
         if self._backoff_since is None and self._backed < room - 0.1 and \
                 abs(self._measured[0]) < 0.05 and (
-                waited > cfg.backoff_after or self._approaching()):
+                (waited > cfg.backoff_after and not self._met_people) or self._approaching()):
             # make room: someone may be waiting for the chair as it waits for them
             self._backoff_since = t
             self._backoff_room = self._backed + room
