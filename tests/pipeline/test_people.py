@@ -88,8 +88,10 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: run 40070 stops at once for a person "
-                   "walking across (no gentler stop keeps the margins), 7.8 m/s³ of jerk")
+@pytest.mark.xfail(strict=True, reason="not met yet: 6 crossed runs over a comfort limit "
+                   "(40043, 40070, 40105, 40198, 40348, 40467; up to 8.4 m/s³ of jerk): "
+                   "instant stops for people walking across, and the controller catching "
+                   "up after a stop")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     crossed = [r for r in sweep if r["crossed"]]
     assert len(crossed) > RUNS // 2
@@ -100,9 +102,9 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses about three in four "
-                   "of the runs in which a footprint-clear way exists (target 98 %); see "
-                   "the closing note of issue 13 for the figures")
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses about 72 % of the "
+                   "runs in which a footprint-clear way exists (target 98 %); see the "
+                   "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
     feasible = [r for r in sweep if r["feasible"]]
     crossed = [r for r in feasible if r["crossed"]]
