@@ -73,7 +73,7 @@ from wheelchair_twin.pipeline.perception.door_confirmation import ConfirmParams,
 from wheelchair_twin.pipeline.perception.doorway import DoorParams, Doorway, detect_all
 from wheelchair_twin.pipeline.perception.features import FeatureParams, Features, extract
 from wheelchair_twin.pipeline.perception.obstacles import MemoryParams, ObstacleMemory
-from wheelchair_twin.pipeline.planning.around import WALKING, SweptPlanner
+from wheelchair_twin.pipeline.planning.around import WALKING, SweptPlanner, slow_points
 from wheelchair_twin.pipeline.planning.footprint import (
     Body,
     Clearance,
@@ -335,10 +335,7 @@ class DoorCrossing:
             self._plan(scan, pose_h, door_g, normal_g, t)
         if self.path is None and not obstacle and not settled:
             # e.g. the door was found while turning in place: come to rest first
-            u_last, w_last = self._last_cmd
-            du = cfg.stop_decel * DT
-            return self._command(math.copysign(max(0.0, abs(u_last) - du), u_last),
-                                 math.copysign(max(0.0, abs(w_last) - 2 * du), w_last))
+            return self._command(*self._ease_to_rest())
         if obstacle or self.path is None or self.path.blocked:
             reason = "obstacle ahead" if obstacle else (
                 self.path.reason if self.path is not None else "stopping")
@@ -449,7 +446,8 @@ class DoorCrossing:
         nodes = np.array(pts)
         path = Path(nodes, int(np.argmin(np.hypot(*(nodes - door_g).T))), door_g.copy(), n)
         traj = build_trajectory(np.vstack([h, nodes]), cfg.limits, t0=t, start=start,
-                                heading=pose_h[2], slow_points=door_g[None, :])
+                                heading=pose_h[2],
+                                slow_points=slow_points(door_g, self._known.people))
         path.trajectory = traj
         conflict = self.planner.test(path, t, pose_h[2], self._known)
         if not conflict.clear:
@@ -471,7 +469,7 @@ class DoorCrossing:
         psi = float(self.localizer.pose[2])
         poses, ts = trajectory_poses(traj, t, t + horizon, psi, self.body)
         reach = static_reach(poses, self.body, self.localizer.door, self.planner.replan_beyond,
-                             self.planner.last_band)
+                             self.planner.last_band, ts)
         return first_conflict_until(poses, ts, self.body, self._known, reach)
 
     def _still_clear(self, t: float, door_g: np.ndarray) -> bool:
@@ -537,10 +535,7 @@ class DoorCrossing:
         self._known = Obstacles()
         self._walkers = []
         self.phase = Phase.SEARCH
-        du = self.config.stop_decel * DT
-        u_last, w_last = self._last_cmd
-        return self._command(math.copysign(max(0.0, abs(u_last) - du), u_last),
-                             math.copysign(max(0.0, abs(w_last) - 2 * du), w_last))
+        return self._command(*self._ease_to_rest())
 
     def _search(self) -> tuple[float, float]:
         """Turn in place looking for a doorway (module doc). The turn is tested with the
@@ -571,9 +566,10 @@ class DoorCrossing:
         return self._command(0.0, w)
 
     def _wait(self, t: float, reason: str, scan: Scan | None) -> tuple[float, float]:
-        """Stop and wait: gently (``stop_decel``, on the arc it was driving) for a blocked
-        path, at once for an obstacle in the look-ahead; back off after ``backoff_after`` s, or at once when a
-        person comes towards the chair (module doc)."""
+        """Stop and wait: gently (:meth:`_ease_to_rest`) for a blocked path, with the
+        gentlest braking that keeps the margins (:meth:`_brake`) for an obstacle in the
+        look-ahead; back off after ``backoff_after`` s where nobody was seen, or at once
+        when a person comes towards the chair (module doc)."""
         self.phase = Phase.WAIT
         if reason != "backing off":
             self.reason = reason
@@ -588,7 +584,7 @@ class DoorCrossing:
         cfg = self.config
         waited = t - self.blocked_since
         du = cfg.stop_decel * DT
-        u_last, w_last = self._last_cmd
+        u_last = self._last_cmd[0]
         room = min(cfg.backoff_distance, self._room_behind())
         # the timed back-off only where no one was seen: it is blind behind, and one
         # backed a waiting chair into a person who had walked behind it unseen
@@ -614,14 +610,20 @@ class DoorCrossing:
             self._backed = max(self._backed, cfg.backoff_distance)
         if urgent:
             return self._command(*self._brake())
-        if u_last < 0.0:  # ending a back-off: ease out of it
-            return self._command(min(0.0, u_last + du), 0.0)
+        return self._command(*self._ease_to_rest())
+
+    def _ease_to_rest(self) -> tuple[float, float]:
+        """The next command of a gentle stop from the last one: the speed towards 0 by
+        ``stop_decel``·DT, on the arc it was driving (ω scaled with u: straightening it
+        ran a chair coasting off a curve into the wall it was leaving; the same arc
+        :meth:`_brake` tests), or, turning in place, the yaw rate down by twice that.
+        Ending a back-off it eases out of it the same way."""
+        u_last, w_last = self._last_cmd
+        du = self.config.stop_decel * DT
         u = math.copysign(max(0.0, abs(u_last) - du), u_last)
-        if abs(u_last) > 0.02:  # on the arc it was driving (straightening it ran a chair
-            w = w_last * u / u_last  # coasting off a curve into the wall it was leaving)
-        else:
-            w = math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
-        return self._command(u, w)
+        if abs(u_last) > 0.02:
+            return u, w_last * u / u_last
+        return u, math.copysign(max(0.0, abs(w_last) - 2 * du), w_last)
 
     def _brake(self) -> tuple[float, float]:
         """The command of the gentlest stop that keeps the margins: the look-ahead found the

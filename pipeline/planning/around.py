@@ -30,7 +30,12 @@ until one passes:
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
 refuses a plan whose h accelerates by more than 2 m/s² in its first 3 s (:func:`kinked`:
-a replan from a moving state into nodes that fold back).
+a replan from a moving state into nodes that fold back) and one that drives the chair
+backwards by more than 5 cm (:func:`reverse_travel`: the laser sees only ahead).
+
+Every candidate's time law keeps to ``Limits.v_slow`` near the doorway and near every
+tracked person (:func:`slow_points`): a person beside the path may step into it, and the
+stop that then keeps the margins is gentler from a slower pass.
 
 When none passes, the path is ``blocked`` with a reason that says whether a person or a
 wall is in the way; the loop then waits (paper: "a person temporarily blocking the
@@ -72,6 +77,9 @@ KINK_ACCEL = 2.0
 KINK_WINDOW = 3.0
 #: s between two searches of the chair's motions (candidate 5) after one found nothing
 LATTICE_EVERY = 1.0
+#: most travel of the axle backwards along its heading in a plan (m): the laser sees only
+#: ahead, and a detour whose lane starts behind the chair drove one back 1 m blind
+REVERSE_LIMIT = 0.05
 
 
 def kinked(traj, t0: float) -> bool:
@@ -79,6 +87,31 @@ def kinked(traj, t0: float) -> bool:
     :data:`KINK_WINDOW` s of ``traj`` (sampled every 0.05 s)? Such a plan is not taken."""
     ts = np.arange(t0, min(t0 + KINK_WINDOW, traj.t0 + traj.duration) + 1e-9, 0.05)
     return any(float(np.hypot(*traj.state(float(t)).ddh)) > KINK_ACCEL for t in ts)
+
+
+def slow_points(door: np.ndarray, people: np.ndarray) -> np.ndarray:
+    """The doorway and every tracked person (rows x, y, …): the points around which a
+    trajectory keeps to ``Limits.v_slow`` (within ``slow_radius``). Near a person the
+    chair passes slowly: a person standing beside the path who steps into it then needs
+    a stop from 0.45 m/s, not from cruise (an instant one from 0.7 m/s is 7–8 m/s³ of
+    jerk, over the comfort limit)."""
+    pts = [np.asarray(door, float).reshape(1, 2)]
+    people = np.asarray(people, float)
+    if people.size:
+        pts.append(people.reshape(len(people), -1)[:, :2])
+    return np.vstack(pts)
+
+
+def reverse_travel(poses: np.ndarray) -> float:
+    """How far (m) the axle moves backwards along its own heading over the axle poses
+    ``poses`` (k, 3): the sum of the steps' negative components along ψ. From h's path the
+    chair reverses where h moves more than 90° off its heading (u = ψ̂ · ḣ < 0, paper eq. 1)."""
+    poses = np.asarray(poses, float)
+    if len(poses) < 2:
+        return 0.0
+    step = np.diff(poses[:, :2], axis=0)
+    along = step[:, 0] * np.cos(poses[:-1, 2]) + step[:, 1] * np.sin(poses[:-1, 2])
+    return float(-np.minimum(along, 0.0).sum())
 
 
 def with_people(scan: Scan, origin: np.ndarray, psi: float, people: np.ndarray,
@@ -157,12 +190,15 @@ class SweptPlanner:
         """The swept-footprint test of ``path``'s whole trajectory from ``t0``, the chair's
         heading then being ``psi``, with the margins grown by ``clearance.spare``: people
         on every pose, static points on the poses the chair drives before it replans
-        (:func:`.footprint.static_reach`; all of them with ``replan_beyond`` None)."""
+        (:func:`.footprint.static_reach`; all of them with ``replan_beyond`` None). A
+        kinked plan or one that reverses (module doc) fails at its first pose."""
         traj = path.trajectory
         if kinked(traj, t0):
             return Conflict(0, t0, -math.inf)
         poses, ts = trajectory_poses(traj, t0, traj.t0 + traj.duration, psi, self.body)
-        reach = static_reach(poses, self.body, path.door, self.replan_beyond, self.last_band)
+        if reverse_travel(poses) > REVERSE_LIMIT:
+            return Conflict(0, t0, -math.inf)
+        reach = static_reach(poses, self.body, path.door, self.replan_beyond, self.last_band, ts)
         return first_conflict_until(poses, ts, self.body, obstacles, reach,
                                     spare=self.clearance.spare)
 
@@ -189,7 +225,8 @@ class SweptPlanner:
         blocked: Path | None = None
         person = False
         for name, planner, sc in candidates:
-            path = planner.plan(sc, pose_h, door, door_normal=door_normal, start=start, t0=t0)
+            path = planner.plan(sc, pose_h, door, door_normal=door_normal, start=start, t0=t0,
+                                slow_points=slow_points(door, people)[1:])
             if path.blocked or path.trajectory is None:
                 self.attempts.append(Attempt(name, path, None))
                 blocked = blocked or path
@@ -234,8 +271,9 @@ class SweptPlanner:
         axle = np.array([x - a * math.cos(psi), y - a * math.sin(psi), psi])
         door = np.asarray(door, float)
         n = np.asarray(normal, float) / math.hypot(*normal)
+        moving = start is not None and float(np.hypot(*start.dh)) > 0.05
         poses = search(axle, door, n, self.body, obstacles, t0, self.clearance.spare,
-                       self.lattice, View.of(scan, axle))
+                       self.lattice, View.of(scan, axle), turn_first=not moving)
         if poses is None or len(poses) < 2:
             self._lattice_at = t0
             self.attempts.append(Attempt("own motions", Path(np.zeros((0, 2)), 0, door.copy(),
@@ -248,7 +286,7 @@ class SweptPlanner:
         first = h_nodes(poses, a, 0.05)[0] - h0
         traj = build_trajectory(np.vstack([h0, nodes]), self.limits, t0=t0, start=start,
                                 heading=float(math.atan2(first[1], first[0])),
-                                slow_points=door[None, :])
+                                slow_points=slow_points(door, obstacles.people))
         path = Path(nodes, int(np.argmin(np.hypot(*(nodes - door).T))), door.copy(), n,
                     trajectory=traj)
         conflict = self.test(path, t0, psi, obstacles)
@@ -303,7 +341,8 @@ class SweptPlanner:
                         float(np.arctan2(*(via[0] - h0)[::-1]))
                     pts = np.vstack([h0, via, end])
                     traj = build_trajectory(pts, self.limits, t0=t0, start=start,
-                                            heading=heading, slow_points=door[None, :])
+                                            heading=heading,
+                                            slow_points=slow_points(door, obstacles.people))
                     path = Path(np.vstack([via, end]), len(via) + k, door.copy(), n,
                                 trajectory=traj)
                     yield (f"detour {'left' if sgn > 0 else 'right'} +{extra:g} m, "

@@ -215,34 +215,48 @@ def _rect_gap(c, s, ax, ay, rear, front, half, px, py):
 
 
 @kernel
+def _pose_slack(c, s, ax, ay, rear, front, half, px, py, pm, near, n_near, q, tau):
+    """(least static slack, least person slack) of the rectangle at the axle (ax, ay),
+    heading cos = c, sin = s: the static points ``near[:n_near]`` of ``px, py`` less
+    their margins ``pm``; each person of ``q`` (rows x, y, vx, vy, radius, growth,
+    margin) predicted ``tau`` s along their velocity, their radius grown by growth·τ,
+    less their margin. The one inner loop of :func:`_first_conflict` and
+    :func:`moves_conflict`."""
+    static = 1e9
+    for jj in range(n_near):
+        j = near[jj]
+        slack = _rect_gap(c, s, ax, ay, rear, front, half, px[j], py[j]) - pm[j]
+        if slack < static:
+            static = slack
+    person = 1e9
+    for i in range(q.shape[0]):
+        gap = _rect_gap(c, s, ax, ay, rear, front, half, q[i, 0] + q[i, 2] * tau,
+                        q[i, 1] + q[i, 3] * tau)
+        slack = gap - q[i, 4] - q[i, 5] * tau - q[i, 6]
+        if slack < person:
+            person = slack
+    return static, person
+
+
+@kernel
 def _first_conflict(ax, ay, ps, ts, rear, front, half, px, py, pm, q, t0, horizon, growth):
     """(first pose breaking a margin or −1, least slack, 0 static / 1 person): see
     :func:`first_conflict`. ``q`` rows: x, y, vx, vy, radius, growth, margin of each
     person."""
     least = 1e9
+    every = np.arange(px.size)
     for k in range(ax.size):
-        c, s = math.cos(ps[k]), math.sin(ps[k])
-        kind = -1
-        for j in range(px.size):
-            slack = _rect_gap(c, s, ax[k], ay[k], rear, front, half, px[j], py[j]) - pm[j]
-            if slack < least:
-                least = slack
-            if slack < 0.0:
-                kind = 0
         dt = ts[k] - t0
         if dt < 0.0:
             dt = 0.0
         tau = dt if dt < horizon else horizon
-        for i in range(q.shape[0]):
-            gap = _rect_gap(c, s, ax[k], ay[k], rear, front, half, q[i, 0] + q[i, 2] * tau,
-                            q[i, 1] + q[i, 3] * tau)
-            slack = gap - q[i, 4] - q[i, 5] * tau - q[i, 6]
-            if slack < least:
-                least = slack
-            if slack < 0.0:
-                kind = 1
-        if kind >= 0:
-            return k, least, kind
+        static, person = _pose_slack(math.cos(ps[k]), math.sin(ps[k]), ax[k], ay[k], rear,
+                                     front, half, px, py, pm, every, px.size, q, tau)
+        least = min(least, static, person)
+        if person < 0.0:
+            return k, least, 1
+        if static < 0.0:
+            return k, least, 0
     return -1, least, -1
 
 
@@ -282,18 +296,10 @@ def moves_conflict(x, y, psi, rel, dts, t, rear, front, half, px, py, pm, q, t0,
         for k in range(n_poses):
             ax = x + c0 * rel[m, k, 0] - s0 * rel[m, k, 1]
             ay = y + s0 * rel[m, k, 0] + c0 * rel[m, k, 1]
-            c, s = math.cos(psi + rel[m, k, 2]), math.sin(psi + rel[m, k, 2])
-            for jj in range(n_near):
-                j = near[jj]
-                slack = _rect_gap(c, s, ax, ay, rear, front, half, px[j], py[j]) - pm[j]
-                if slack < least[m]:
-                    least[m] = slack
-            for i in range(q.shape[0]):
-                gap = _rect_gap(c, s, ax, ay, rear, front, half, q[i, 0] + q[i, 2] * tau,
-                                q[i, 1] + q[i, 3] * tau)
-                slack = gap - q[i, 4] - q[i, 5] * tau - q[i, 6]
-                if slack < least[m]:
-                    least[m] = slack
+            static, person = _pose_slack(math.cos(psi + rel[m, k, 2]),
+                                         math.sin(psi + rel[m, k, 2]), ax, ay, rear, front,
+                                         half, px, py, pm, near, n_near, q, tau)
+            least[m] = min(least[m], static, person)
             if least[m] < 0.0:
                 hit[m] = 1
                 break
@@ -398,21 +404,37 @@ def first_conflict(poses: np.ndarray, times: np.ndarray, body: Body,
                     kind == 1)
 
 
+#: deceleration (m/s²) and latency (s) of the stop a chair must have room for after a
+#: replan that finds no way (:func:`static_reach`): the middle profile of the loop's
+#: gentlest braking test, one control period to notice
+STOP_DECEL = 1.0
+STOP_LATENCY = 0.1
+
+
+def stopping_distance(speed: float, decel: float = STOP_DECEL,
+                      latency: float = STOP_LATENCY) -> float:
+    """Travel (m) from ``speed`` to rest: ``speed``·``latency`` + ``speed``²/(2 ``decel``)."""
+    v = abs(float(speed))
+    return v * latency + v * v / (2.0 * decel)
+
+
 def static_reach(poses: np.ndarray, body: Body, door: np.ndarray | None,
                  replan_beyond: float | None, last_band: float,
-                 stop_room: float = 0.3) -> int:
-    """How many of ``poses`` (axle poses along a trajectory of h, the first now) the
-    *static* points must be tested on: all of them, unless the chair will replan before
-    it drives the rest. The loop replans at each frontier node while h is farther than
-    ``replan_beyond`` from the ``door``, so a plan that starts farther than
+                 times: np.ndarray | None = None, stop_room: float | None = None) -> int:
+    """How many of ``poses`` (axle poses along a trajectory of h, the first now, at
+    ``times``) the *static* points must be tested on: all of them, unless the chair will
+    replan before it drives the rest. The loop replans at each frontier node while h is
+    farther than ``replan_beyond`` from the ``door``, so a plan that starts farther than
     ``replan_beyond + last_band`` away (``last_band``: the reach of the first node) is
     followed only up to where h comes within ``replan_beyond``; beyond that a later plan,
     made from nearer and lined up with the doorway, is tested against the walls and jambs
     then in view (and the last one, from within ``replan_beyond + last_band``, on all of
-    its poses), and ``stop_room`` m of h's travel past that point: the replan there may
-    find no way, and the chair must then stop on poses the test has passed (from 0.7 m/s
-    at 1 m/s² it needs 0.25 m; a plan tested only up to the replan point drove a chair
-    into a wall). People are always tested on every pose (:func:`first_conflict_until`)."""
+    its poses), and the room to stop past that point: the replan there may find no way,
+    and the chair must then stop on poses the test has passed (a plan tested only up to
+    the replan point drove a chair into a wall). That room is ``stop_room`` m of h's
+    travel, by default :func:`stopping_distance` at h's planned speed there (0.39 m from
+    0.8 m/s; from the ``times``, else at the 0.8 m/s cruise). People are always tested
+    on every pose (:func:`first_conflict_until`)."""
     poses = np.asarray(poses, float).reshape(-1, 3)
     if door is None or replan_beyond is None or not len(poses):
         return len(poses)
@@ -426,7 +448,15 @@ def static_reach(poses: np.ndarray, body: Body, door: np.ndarray | None,
     if not len(inside):
         return len(poses)
     travel = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(h, axis=0).T))))
-    return int(np.flatnonzero(travel <= travel[inside[0]] + stop_room + 1e-9)[-1]) + 1
+    k = int(inside[0])
+    if stop_room is None:
+        speed = 0.8
+        if times is not None and len(poses) > 1:
+            j = min(max(k, 1), len(poses) - 1)
+            dt = float(times[j] - times[j - 1])
+            speed = (travel[j] - travel[j - 1]) / dt if dt > 0 else 0.0
+        stop_room = stopping_distance(speed)
+    return int(np.flatnonzero(travel <= travel[k] + stop_room + 1e-9)[-1]) + 1
 
 
 def first_conflict_until(poses: np.ndarray, times: np.ndarray, body: Body,

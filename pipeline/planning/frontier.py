@@ -175,6 +175,7 @@ class FrontierPlanner:
         door_normal: np.ndarray | None = None,
         start: DesiredState | None = None,
         t0: float = 0.0,
+        slow_points: np.ndarray | None = None,
     ) -> Path:
         """Plan from the chair to and through the doorway.
 
@@ -186,6 +187,8 @@ class FrontierPlanner:
             start: desired state to continue from (replanning without stopping); the
                 trajectory starts at h at rest when None.
             t0: absolute start time of the trajectory (s).
+            slow_points: (m, 2) more points (people, global) around which, as around the
+                doorway, the trajectory keeps to ``limits.v_slow``.
         """
         p = self.params
         x, y, psi = (float(v) for v in pose_h)
@@ -250,7 +253,9 @@ class FrontierPlanner:
             t0=t0,
             start=start,
             heading=psi,
-            slow_points=np.asarray(door, float)[None, :],
+            slow_points=np.vstack([np.asarray(door, float)[None, :],
+                                   np.zeros((0, 2)) if slow_points is None
+                                   else np.asarray(slow_points, float).reshape(-1, 2)]),
         )
         # the spline itself must keep half the chair width from every scan point
         ss = np.linspace(0.0, traj.spline.x[-1], max(10, int(traj.length / 0.05)))

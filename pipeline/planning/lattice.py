@@ -95,11 +95,13 @@ def _spin(x: float, y: float, psi: float, dpsi: float, n: int) -> np.ndarray:
 def search(pose: np.ndarray, door: np.ndarray, normal: np.ndarray, body: Body,
            obstacles: Obstacles, t0: float, spare: float = 0.0,
            params: LatticeParams = LatticeParams(),
-           view: View | None = None) -> np.ndarray | None:
+           view: View | None = None, turn_first: bool = True) -> np.ndarray | None:
     """Axle poses (k, 3), ``params.sample`` m apart, from ``pose`` (axle x, y, ψ) to a
     goal pose beyond the doorway (module doc), every one keeping the margins of
     ``obstacles`` (+ ``spare``) and, given the scan's ``view``, driving only into what
-    it sees; None when the search finds none."""
+    it sees; None when the search finds none. ``turn_first`` False: no turn in place at
+    all (a chair that is moving cannot start with one: h would have to stop and swing
+    sideways, and the controller answers with a reverse command)."""
     p = params
     x0, y0, psi0 = (float(v) for v in pose)
     door = np.asarray(door, float)
@@ -114,6 +116,10 @@ def search(pose: np.ndarray, door: np.ndarray, normal: np.ndarray, body: Body,
     inputs = prepared(np.array([[x0, y0, psi0]]), np.array([t0]), body, obstacles,
                       spare=spare, region=region)
     rel, lengths, costs, spins = _moves(body, p)
+    if not turn_first:
+        arcs = spins == 0.0
+        rel, lengths, costs, spins = (np.ascontiguousarray(v[arcs])
+                                      for v in (rel, lengths, costs, spins))
     travel = np.where(spins != 0.0, p.turn * body.a, lengths)  # m, for the people's times
     px, py, pm, q = inputs
     if view is None:  # nothing to stay inside of: everything counts as seen
@@ -196,7 +202,7 @@ def _astar(x0, y0, psi0, door, n, side, depth, lateral, rear, front, half, lo, h
             if hit[m] == 1:
                 continue
             if spins[m] == 0.0 and not _leads_into_view(
-                    x, y, c, s, rel[m], rear, front, half, x0, y0, psi0, vx, vy, vpsi, a0,
+                    x, y, psi, rel[m], rear, front, half, x0, y0, psi0, vx, vy, vpsi, a0,
                     da, ranges):
                 continue
             # turns in place only before the chair drives off, and never back
@@ -223,19 +229,20 @@ def _astar(x0, y0, psi0, door, n, side, depth, lateral, rear, front, half, lo, h
 
 
 @kernel
-def _leads_into_view(x, y, c, s, rel, rear, front, half, x0, y0, psi0, vx, vy, vpsi, a0,
+def _leads_into_view(x, y, psi, rel, rear, front, half, x0, y0, psi0, vx, vy, vpsi, a0,
                      da, ranges):
     """Does the front edge of the rectangle (its corners and middle) stay, at every pose
-    of the move ``rel`` from (x, y; cos, sin), inside what the laser sees from (vx, vy)
+    of the move ``rel`` from the axle pose (x, y, ψ), inside what the laser sees from (vx, vy)
     with heading ``vpsi`` (beams from ``a0`` every ``da``; a point counts as seen when it is
     nearer than its beam's return, 2 cm to spare) or inside the chair's start
     footprint (grown by 5 cm)?"""
     c0, s0 = math.cos(psi0), math.sin(psi0)
+    c, s = math.cos(psi), math.sin(psi)
     n = ranges.size
     for k in range(rel.shape[0]):
         ax = x + c * rel[k, 0] - s * rel[k, 1]
         ay = y + s * rel[k, 0] + c * rel[k, 1]
-        cp, sp = math.cos(math.atan2(s, c) + rel[k, 2]), math.sin(math.atan2(s, c) + rel[k, 2])
+        cp, sp = math.cos(psi + rel[k, 2]), math.sin(psi + rel[k, 2])
         for side in (-1.0, 0.0, 1.0):
             px = ax + cp * front - sp * side * half
             py = ay + sp * front + cp * side * half

@@ -60,7 +60,8 @@ class Limits:
 
     Attributes:
         v_max: cruise speed of h (m/s).
-        v_slow: speed within ``slow_radius`` of each slow point (a doorway) (m/s).
+        v_slow: speed within ``slow_radius`` of each slow point (a doorway, a person)
+            (m/s).
         slow_radius: radius of the slow zone (m).
         a_max: linear (tangential) acceleration limit (m/s²).
         j_max: linear jerk limit (m/s³).
@@ -236,7 +237,7 @@ def build_trajectory(
             acceleration are matched exactly; the direction of ``start.dh`` clamps the
             spline's start tangent.
         heading: start tangent direction (rad) when at rest (e.g. the chair's ψ).
-        slow_points: (m, 2) points (doorways) around which the speed is ``v_slow``.
+        slow_points: (m, 2) points (doorways, people) around which the speed is ``v_slow``.
     """
     lim = limits or Limits()
     pts = np.asarray(points, float).reshape(-1, 2)

@@ -14,6 +14,7 @@ from wheelchair_twin.pipeline.planning.footprint import (
     headings,
     motion_poses,
     static_reach,
+    stopping_distance,
     trajectory_poses,
 )
 from wheelchair_twin.pipeline.planning.trajectory import build_trajectory
@@ -119,26 +120,34 @@ def test_a_lined_up_crossing_beside_an_abutting_side_wall_passes_with_the_spare(
 
 def test_static_points_count_only_until_the_next_replan_but_people_always():
     """A plan that starts 4 m from the door is replanned while h is farther than 1.2 m:
-    the static points count up to there and 0.3 m on (room to stop if the replan finds no
-    way); a wall point beyond that does not block it (a later plan, made nearer, tests
-    it), one within the stopping room does; a plan starting within 1.2 + 0.3 m is tested
-    on all its poses, and a person beyond the stretch blocks either way."""
+    the static points count up to there and on for the chair's stopping distance at its
+    planned speed there (room to stop if the replan finds no way: v·0.1 s + v²/2 m/s²);
+    a wall point beyond that does not block it (a later plan, made nearer, tests it), one
+    within the stopping room does; a plan starting within 1.2 + 0.3 m is tested on all
+    its poses, and a person beyond the stretch blocks either way."""
     door = np.array([4.7, 0.0])
     traj = build_trajectory(np.array([[0.7, 0.0], [5.5, 0.0]]), heading=0.0)
     poses, ts = trajectory_poses(traj, 0.0, traj.duration, 0.0, BODY)
-    k = static_reach(poses, BODY, door, 1.2, 0.3)
+    k = static_reach(poses, BODY, door, 1.2, 0.3, ts)
     h = poses[:, 0] + BODY.a
-    assert 0 < k < len(poses) and abs(h[k - 1] - 3.8) < 0.1
-    wall = Obstacles(np.array([[5.2, 0.0]]), np.array([0.05]))
+    t_replan = float(ts[np.flatnonzero(h >= 3.5)[0]])
+    v = float(np.hypot(*traj.state(t_replan).dh))
+    room = v * 0.1 + v * v / 2.0
+    assert 0.6 < v < 0.85 and abs(room - stopping_distance(v)) < 1e-12
+    assert 0 < k < len(poses) and abs(h[k - 1] - (3.5 + room)) < 0.1
+    # the same plan braking from a crawl needs less room
+    assert stopping_distance(0.2) < 0.05 < room
+    wall = Obstacles(np.array([[5.3, 0.0]]), np.array([0.05]))
     assert not first_conflict(poses, ts, BODY, wall).clear
     assert first_conflict_until(poses, ts, BODY, wall, k).clear
-    # 0.05 m ahead of the front when h is 0.2 m past the replan point (h = 3.7)
-    in_stop = Obstacles(np.array([[3.7 - BODY.a + BODY.front + 0.09, 0.0]]), np.array([0.05]))
+    # 0.05 m ahead of the front when h is 0.1 m short of the end of the stopping room
+    in_stop = Obstacles(np.array([[3.5 + room - 0.1 - BODY.a + BODY.front + 0.09, 0.0]]),
+                        np.array([0.05]))
     assert not first_conflict_until(poses, ts, BODY, in_stop, k).clear
     assert first_conflict_until(poses, ts, BODY, in_stop,
                                 static_reach(poses, BODY, door, 1.2, 0.3, stop_room=0.0)).clear
     near = poses[h > 3.4]
-    assert static_reach(near, BODY, door, 1.2, 0.3) == len(near)
+    assert static_reach(near, BODY, door, 1.2, 0.3, ts[h > 3.4]) == len(near)
     person = Obstacles(people=np.array([[5.2, 0.0, 0.0, 0.0, 0.22, 0.0]]), t=0.0)
     c = first_conflict_until(poses, ts, BODY, person, k)
     assert not c.clear and c.person

@@ -138,3 +138,27 @@ def test_it_drives_only_into_what_the_laser_sees(door_y):
     if door_y >= 1.0:
         assert seeing is not None
     assert seeing is None or least_gap(seeing) > 0.2
+
+
+def _spins(poses: np.ndarray) -> int:
+    """Steps of ``poses`` that turn in place (the axle still, the heading changing)."""
+    step = np.hypot(*np.diff(poses[:, :2], axis=0).T)
+    return int(np.sum((step < 1e-6) & (np.abs(np.diff(poses[:, 2])) > 1e-6)))
+
+
+def test_a_moving_chair_does_not_start_with_a_turn_in_place():
+    """Facing the side wall 0.25 m from it: from rest the search turns in place towards
+    the doorway first; for a chair already moving (``turn_first`` False) there is no way
+    (every arc meets the wall's margin), and with room to curve it gets arcs only (a
+    turn in place from a moving start made h swing sideways and the controller answer
+    with a reverse command: held-out run 40105, 5.4 m/s³)."""
+    obs = _obstacles([])
+    start = np.array([-1.5, 1.0, math.pi])
+    rest = search(start, DOOR, NORMAL, BODY, obs, 0.0, spare=0.05)
+    assert rest is not None and _spins(rest) > 0
+    assert first_conflict(rest, np.zeros(len(rest)), BODY, obs, spare=0.05).clear
+    assert search(start, DOOR, NORMAL, BODY, obs, 0.0, spare=0.05, turn_first=False) is None
+    along = np.array([-2.0, 0.8, 0.0])  # along the wall, 2 m before the doorway's axis
+    moving = search(along, DOOR, NORMAL, BODY, obs, 0.0, spare=0.05, turn_first=False)
+    assert moving is not None and _spins(moving) == 0
+    assert first_conflict(moving, np.zeros(len(moving)), BODY, obs, spare=0.05).clear

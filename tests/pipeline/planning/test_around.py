@@ -1,0 +1,73 @@
+"""The swept planner's rules for every candidate (pipeline/planning/around.py), on
+hand-placed paths and people: a plan that drives the chair backwards is refused (the
+laser sees only ahead), and trajectories keep to the slow speed near tracked people."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wheelchair_twin.pipeline.planning.around import (
+    REVERSE_LIMIT,
+    SweptPlanner,
+    reverse_travel,
+    slow_points,
+)
+from wheelchair_twin.pipeline.planning.footprint import Body, Clearance, Obstacles, trajectory_poses
+from wheelchair_twin.pipeline.planning.frontier import Path, PlannerParams
+from wheelchair_twin.pipeline.planning.trajectory import Limits, build_trajectory
+
+BODY = Body(rear=0.25, front=0.75, half=0.31, a=0.7)
+DOOR, NORMAL = np.array([0.0, 3.0]), np.array([0.0, 1.0])
+
+
+def _path(points: np.ndarray, heading: float, **kw) -> Path:
+    traj = build_trajectory(points, heading=heading, **kw)
+    return Path(points[1:], len(points) - 2, DOOR.copy(), NORMAL, trajectory=traj)
+
+
+def test_a_plan_that_drives_the_chair_backwards_is_refused():
+    """A detour whose lane starts behind the chair (held-out run 40198 drove 1 m back,
+    blind, on one): h's first node 1 m behind it, the chair facing the door. The same
+    nodes ahead of it pass."""
+    planner = SweptPlanner(PlannerParams(), Limits(), BODY, Clearance())
+    h0 = np.array([0.0, 1.0])
+    back = _path(np.array([h0, [0.0, 0.0], [0.0, -0.4]]), math.pi / 2)
+    poses, _ = trajectory_poses(back.trajectory, 0.0, back.trajectory.duration, math.pi / 2,
+                                BODY)
+    assert reverse_travel(poses) > 0.5
+    conflict = planner.test(back, 0.0, math.pi / 2, Obstacles())
+    assert not conflict.clear and conflict.index == 0
+    ahead = _path(np.array([h0, [0.0, 2.0], [0.0, 2.4]]), math.pi / 2)
+    poses, _ = trajectory_poses(ahead.trajectory, 0.0, ahead.trajectory.duration,
+                                math.pi / 2, BODY)
+    assert reverse_travel(poses) < 1e-3
+    assert planner.test(ahead, 0.0, math.pi / 2, Obstacles()).clear
+
+
+def test_reverse_travel_counts_only_backward_steps():
+    # forward 1 m, then back 0.2 m along the same heading, then a turn in place
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.8, 0.0, 0.0], [0.8, 0.0, 1.0]])
+    assert abs(reverse_travel(poses) - 0.2) < 1e-12
+    assert reverse_travel(poses[:2]) == 0.0 and REVERSE_LIMIT < 0.2
+
+
+def test_the_chair_passes_a_person_at_the_slow_speed():
+    """A straight run of 5 m past a person standing 0.8 m beside it: within 1 m of the
+    person h keeps to v_slow; without the person it cruises there."""
+    lim = Limits()
+    person = np.array([[0.8, 2.5, 0.0, 0.0, 0.25, 0.0]])
+    pts = np.array([[0.0, 0.0], [0.0, 5.0]])
+    far = np.array([[30.0, 30.0]])  # a slow point that slows nothing
+    with_person = build_trajectory(pts, lim, heading=math.pi / 2,
+                                   slow_points=slow_points(far[0], person))
+    alone = build_trajectory(pts, lim, heading=math.pi / 2, slow_points=far)
+    for traj, near_speed in ((with_person, lim.v_slow), (alone, lim.v_max)):
+        ts = np.arange(0.0, traj.duration, 0.05)
+        h = traj.positions(ts)
+        v = np.array([np.hypot(*traj.state(float(t)).dh) for t in ts])
+        close = np.hypot(*(h - person[0, :2]).T) <= lim.slow_radius
+        assert close.any()
+        assert v[close].max() <= near_speed + 1e-6
+        assert v[close].max() > near_speed - 0.1  # it does go that fast there
