@@ -92,6 +92,9 @@ from wheelchair_twin.pipeline.slam.odometry import OdometryLocalizer
 from wheelchair_twin.twin.observation import Observation, Scan
 
 DT = 0.1
+#: s the chair keeps its motion after a braking command, in the stop test
+#: (:meth:`DoorCrossing._stop_keeps_margins`)
+BRAKE_LAG = 0.2
 
 
 class Phase(StrEnum):
@@ -610,6 +613,13 @@ class DoorCrossing:
             self._backed = max(self._backed, cfg.backoff_distance)
         if urgent:
             return self._command(*self._brake())
+        if abs(self._measured[0]) >= 0.03:
+            # a blocked path: the gentle stop if it keeps the margins, else the gentlest
+            # that does, at once (waiting for the look-ahead to find the wall lost 0.4 s:
+            # fresh-range runs 60120 and 60277 coasted into a side wall from 0.74 m/s)
+            u, w = self._ease_to_rest()
+            gentle = self._stop_keeps_margins(self.config.stop_decel)
+            return self._command(u, w) if gentle else self._command(*self._brake())
         return self._command(*self._ease_to_rest())
 
     def _ease_to_rest(self) -> tuple[float, float]:
@@ -638,15 +648,28 @@ class DoorCrossing:
         if abs(u0) < 0.03:
             return 0.0, 0.0
         for decel in (self.config.stop_decel, 1.0, 1.4):
-            n = int(math.ceil(abs(u0) / (decel * DT)))
-            us = np.array([math.copysign(max(0.0, abs(u0) - decel * DT * (k + 1)), u0)
-                           for k in range(n)])
-            ws = w0 * us / u0
-            poses = motion_poses(self.localizer.pose, us, ws, DT)
-            if first_conflict(poses, self._known.t + DT * np.arange(n + 1), self.body,
-                              self._known, spare=self.config.clearance.spare).clear:
-                return float(us[0]), float(ws[0])
+            if self._stop_keeps_margins(decel):
+                u = math.copysign(max(0.0, abs(u0) - decel * DT), u0)
+                return u, w0 * u / u0
         return 0.0, 0.0
+
+    def _stop_keeps_margins(self, decel: float) -> bool:
+        """Does a stop from the measured motion at ``decel`` m/s², on its arc, keep every
+        margin grown by ``clearance.spare`` (the swept-footprint test to rest)? The chair
+        answers a command ``BRAKE_LAG`` s late (its drives' response; a loaded chair
+        stopping from 0.6 m/s kept its speed for 0.2 s), so the stop is tested after
+        that long at the present motion."""
+        u0, w0 = (float(v) for v in self._measured)
+        if abs(u0) < 0.03:
+            return True
+        lag = int(round(BRAKE_LAG / DT))
+        n = int(math.ceil(abs(u0) / (decel * DT)))
+        us = np.array([u0] * lag + [math.copysign(max(0.0, abs(u0) - decel * DT * (k + 1)), u0)
+                                    for k in range(n)])
+        ws = w0 * us / u0
+        poses = motion_poses(self.localizer.pose, us, ws, DT)
+        return first_conflict(poses, self._known.t + DT * np.arange(len(us) + 1), self.body,
+                              self._known, spare=self.config.clearance.spare).clear
 
     def _room_behind(self) -> float:
         """How far the chair may back off into space it knows is clear: the distance it

@@ -49,6 +49,7 @@ second_door = 0.0
 
 [criteria]               # pass criteria (pipeline.evaluation.comfort.ComfortLimits + success)
 success_rate = 0.98
+success_over = "all"     # or "feasible": over the runs in which a footprint-clear way exists
 collisions = 0
 peak_accel_mps2 = 1.5
 peak_jerk_mps3 = 5.0
@@ -173,6 +174,10 @@ SCENARIOS = Table(default={}, fields={
 CRITERIA = Table(default={}, fields={
     "success_rate": Number(lo=0.0, hi=1.0, default=0.98,
                            doc="crossed without collision, point estimate over the runs"),
+    "success_over": Choice(options=("all", "feasible"), default="all",
+                           doc="the runs the success rate counts: all, or those in which a "
+                           "footprint-clear way through the doorway exists within the time "
+                           "limit (pipeline.evaluation.feasible, from the scenario's truth)"),
     "collisions": Number(lo=0, hi=10**9, integer=True, default=0,
                          doc="runs with any contact allowed"),
     "peak_accel_mps2": Number(lo=0.0, hi=20.0, lo_open=True, unit="m/s²", default=1.5,
@@ -219,9 +224,16 @@ class GainSet:
 
 @dataclass(frozen=True)
 class Criteria:
+    """The ``[criteria]`` of a gains file. ``success_over = "feasible"`` counts the success
+    rate over the runs whose room leaves a footprint-clear way within the time limit
+    (:func:`pipeline.evaluation.feasible.clear_path_exists`, the target of issue 13: a
+    person who stands in the doorway for good makes a run no gains can cross); collisions
+    and comfort are still judged in every run."""
+
     success_rate: float = 0.98
     collisions: int = 0
     comfort: ComfortLimits = field(default_factory=ComfortLimits)
+    success_over: str = "all"  # "all" or "feasible"
 
 
 @dataclass(frozen=True)
@@ -349,8 +361,8 @@ def load_gains(path: str | Path, field: str = "") -> GainsFile:
     comfort = ComfortLimits(**{k: c[k] for k in (f.name for f in
                                                   dataclasses.fields(ComfortLimits))})
     dist = ScenarioDistribution(**v["scenarios"])
-    return GainsFile(src, sets, dist, Criteria(c["success_rate"], c["collisions"], comfort),
-                     v["runs"])
+    return GainsFile(src, sets, dist, Criteria(c["success_rate"], c["collisions"], comfort,
+                                               c["success_over"]), v["runs"])
 
 
 def scenario_distribution(src: Path, d: dict) -> ScenarioDistribution:

@@ -62,6 +62,7 @@ class RunTask:
     seed: int
     fault: str | None = None
     policy: str | None = None  # "module:Class" run instead of the pipeline (picklable)
+    oracle: bool = False  # also decide ``feasible`` (pipeline.evaluation.feasible)
 
 
 @dataclass
@@ -79,16 +80,19 @@ class SweepResult:
 
 
 def make_tasks(sets: Sequence[GainSet], distribution: ScenarioDistribution, runs: int, *,
-               seed_offset: int = 0, faults: dict[int, str] | None = None) -> list[RunTask]:
+               seed_offset: int = 0, faults: dict[int, str] | None = None,
+               oracle: bool = False) -> list[RunTask]:
     """The runs of a sweep: every gain set on the seeds ``seed_offset … seed_offset+runs−1``
-    (the same rooms for every set, so that sets are compared on equal terms)."""
+    (the same rooms for every set, so that sets are compared on equal terms). ``oracle``:
+    every row also says whether a footprint-clear way exists in its room (``feasible``,
+    from the scenario's truth; about 0.4 s a run on one core)."""
     faults = faults or {}
     tasks = []
     for s in sets:
         for i in range(runs):
             seed = seed_offset + i
             tasks.append(RunTask(len(tasks), s.name, s.config, distribution, seed,
-                                 faults.get(seed), s.policy))
+                                 faults.get(seed), s.policy, oracle))
     return tasks
 
 
@@ -122,6 +126,10 @@ def run_one(task: RunTask) -> dict:
                    person=sc.person is not None, occupant_mass_kg=float(sc.occupant_mass),
                    start_distance_m=float(np.hypot(*(sc.start[:2] - sc.door.midpoint)))
                    if sc.door else None)
+        if task.oracle:
+            from wheelchair_twin.pipeline.evaluation.feasible import clear_path_exists
+
+            row["feasible"] = bool(clear_path_exists(sc))
         if task.fault == "raise":
             raise RuntimeError(f"fault injected for seed {task.seed} (test hook)")
         if task.fault == "crash":

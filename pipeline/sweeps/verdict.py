@@ -68,6 +68,8 @@ class Verdict:
     quantiles: dict
     worst: list[dict]
     limits: object = None  # the ComfortLimits applied
+    success_over: str = "all"  # the runs the rate counts: "all" or "feasible"
+    counted: int | None = None  # the runs the rate counts (``runs`` when over all)
 
     def to_dict(self) -> dict:
         d = {k: v for k, v in self.__dict__.items() if k != "limits"}
@@ -95,7 +97,7 @@ def _badness(row: dict, limits) -> tuple:
     elif row.get("collision"):
         cat = 1
     elif not row.get("crossed"):
-        cat = 2
+        cat = 2 if row.get("feasible") is not False else 4  # no way: nothing to blame
     elif comfort_violations(row, limits):
         cat = 3
     else:
@@ -109,7 +111,8 @@ def _why(row: dict, limits) -> str:
     if row.get("collision"):
         return f"collision with {', '.join(row.get('contacts') or [])} ({row.get('result')})"
     if not row.get("crossed"):
-        return f"not crossed ({row.get('result')})"
+        way = " in a room with no footprint-clear way" if row.get("feasible") is False else ""
+        return f"not crossed ({row.get('result')}){way}"
     v = comfort_violations(row, limits)
     if v:
         return "comfort: " + "; ".join(v)
@@ -123,18 +126,24 @@ def judge(gain_set: str, rows: Sequence[dict], criteria, *, worst: int = 5) -> V
     Passes when the success rate (crossed, no collision; a run that raised counts as a
     failure) is at least ``criteria.success_rate``, collisions ≤ ``criteria.collisions``,
     no crossed run breaks a comfort limit, and no run raised. The 95 % Wilson interval of
-    the rate is reported next to it (its lower bound is what the runs prove).
+    the rate is reported next to it (its lower bound is what the runs prove). With
+    ``criteria.success_over == "feasible"`` the rate counts only the rows whose room has
+    a footprint-clear way (``feasible``, :func:`pipeline.sweeps.runner.make_tasks` with
+    ``oracle``; a row without the field is counted); collisions, comfort and errors are
+    judged in every row.
     """
     limits = criteria.comfort
-    n = len(rows)
-    k = sum(bool(r.get("success")) for r in rows)
+    over = getattr(criteria, "success_over", "all")
+    counted = [r for r in rows if over != "feasible" or r.get("feasible", True)]
+    n = len(counted)
+    k = sum(bool(r.get("success")) for r in counted)
     coll = sum(bool(r.get("collision")) for r in rows)
     errors = sum(bool(r.get("error")) for r in rows)
     comfort = sum(1 for r in rows if r.get("crossed") and not r.get("error")
                   and comfort_violations(r, limits))
     rate = k / n if n else 0.0
     reasons = []
-    if n == 0:
+    if not rows:
         reasons.append("no runs finished")
     if rate < criteria.success_rate:
         reasons.append(f"success rate {100 * rate:.1f} % < {100 * criteria.success_rate:.1f} %")
@@ -146,7 +155,7 @@ def judge(gain_set: str, rows: Sequence[dict], criteria, *, worst: int = 5) -> V
         reasons.append(f"{errors} run(s) raised an error")
     ranked = sorted(rows, key=lambda r: _badness(r, limits))[:worst]
     return Verdict(
-        gain_set, n, k, rate, wilson_interval(k, n), criteria.success_rate, coll,
+        gain_set, len(rows), k, rate, wilson_interval(k, n), criteria.success_rate, coll,
         criteria.collisions, comfort, errors, not reasons, reasons,
         {key: quantiles([r.get(key) for r in rows]) for key in METRIC_KEYS},
-        [{"seed": r["seed"], "why": _why(r, limits)} for r in ranked], limits)
+        [{"seed": r["seed"], "why": _why(r, limits)} for r in ranked], limits, over, n)

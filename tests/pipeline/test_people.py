@@ -1,28 +1,48 @@
 """People in the way (issue 13): the person presets and a seeded sweep with 0–3 people.
 
 Seeds: the loop was tuned on the door-person presets, the random rooms 0–39 with people
-and the sweep seeds 20000–20099 (the previous held-out range, seen in its failures); the
-sweep below asserts on the held-out seeds 40000–40499, not looked at before these
-assertions were written. Feasibility (is there a footprint-clear way at all, from the
-scenario's truth) is :func:`pipeline.evaluation.feasible.clear_path_exists`.
+and the sweep seeds 20000–20199; the earlier held-out ranges 40000–40499 and 60000–60499
+were inspected in their failures (two wall contacts of 60000–60499 are the regression
+test below). The sweep asserts on the seeds 70000–70499, run once with the code as it
+stands and not looked into before these assertions were written. Feasibility (is there a
+footprint-clear way at all, from the scenario's truth) is
+:func:`pipeline.evaluation.feasible.clear_path_exists`.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
-from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
-from wheelchair_twin.pipeline.evaluation.feasible import clear_path_exists
 from wheelchair_twin.pipeline.evaluation.run import run_scenario
 from wheelchair_twin.pipeline.loop import LoopConfig
-from wheelchair_twin.pipeline.sweeps.gains import GainSet, ScenarioDistribution
+from wheelchair_twin.pipeline.sweeps.gains import ScenarioDistribution, load_gains
 from wheelchair_twin.pipeline.sweeps.runner import make_tasks, run_sweep
+from wheelchair_twin.pipeline.sweeps.verdict import judge
 from wheelchair_twin.twin.scenario import load
 
-HELD_OUT = 40000
-RUNS = 500
-DIST = ScenarioDistribution(person_probability=0.0, people=(0, 3))
-LIMITS = ComfortLimits()  # the defaults of the criteria (evaluation/comfort.py)
+#: the gains file of this sweep (`wheelchair-twin validate models/gains/people.toml
+#: --seed-offset 70000` runs the same)
+PEOPLE = Path(__file__).resolve().parents[2] / "models" / "gains" / "people.toml"
+GAINS = load_gains(PEOPLE)
+HELD_OUT = 70000
+RUNS = GAINS.runs
+DIST = GAINS.scenarios
+LIMITS = GAINS.criteria.comfort
+
+
+def test_the_people_gains_file_is_the_issue_13_sweep():
+    """models/gains/people.toml: the default gains, 0–3 people of every kind in 500 rooms,
+    the success rate over the runs with a footprint-clear way."""
+    assert RUNS == 500 and DIST == ScenarioDistribution(person_probability=0.0, people=(0, 3))
+    assert [s.name for s in GAINS.sets] == ["default"]
+    cfg = GAINS.sets[0].config
+    default = LoopConfig()
+    assert cfg.clearance == default.clearance and cfg.limits == default.limits
+    assert (cfg.gains.K1 == default.gains.K1).all() and (cfg.gains.KA2_inv
+                                                         == default.gains.KA2_inv).all()
+    assert GAINS.criteria.success_over == "feasible" and GAINS.criteria.success_rate == 0.98
 
 
 def _person_contacts(contacts) -> list[str]:
@@ -42,13 +62,23 @@ def test_person_presets_never_touch_a_person(preset):
         assert m.min_person_clearance_m > 0.0
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [60120, 60277])
+def test_a_stop_for_a_blocked_path_keeps_off_the_walls(seed):
+    """Two runs of a range fresh at the time (60000–60499) that touched a side wall: a
+    detour at 0.74 m/s found blocked 0.45 m from the wall, the chair coasted on the
+    gentle 0.6 m/s² stop until the look-ahead braked, 0.4 s later. Now a stop that does
+    not keep the margins (tested with the drives' lag) is made harder at once."""
+    m = run_scenario(DIST.scenario(seed), seed=seed).metrics
+    assert not m.contacts, m.contacts
+    assert m.min_clearance_m > 0.0
+
+
 @pytest.fixture(scope="module")
 def sweep() -> list[dict]:
     """The 500 held-out runs with 0–3 people (default gains), each row with ``feasible``."""
-    tasks = make_tasks([GainSet("default", LoopConfig())], DIST, RUNS, seed_offset=HELD_OUT)
+    tasks = make_tasks(GAINS.sets, DIST, RUNS, seed_offset=HELD_OUT, oracle=True)
     rows = run_sweep(tasks, workers=2).rows
-    for r in rows:
-        r["feasible"] = clear_path_exists(DIST.scenario(r["seed"]))
     _report(rows)
     return rows
 
@@ -80,6 +110,9 @@ def _report(rows: list[dict]) -> None:
 def test_500_random_runs_with_people_run_and_touch_no_wall(sweep):
     assert len(sweep) == RUNS and not [r["seed"] for r in sweep if r.get("error")]
     assert not [r["seed"] for r in sweep if _wall_contacts(r.get("contacts"))]
+    # validate's verdict counts the runs with a way, as the oracle marked them
+    v = judge("default", sweep, GAINS.criteria)
+    assert v.runs == RUNS and v.counted == sum(bool(r["feasible"]) for r in sweep) < RUNS
 
 
 @pytest.mark.slow
@@ -89,8 +122,8 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="not met yet: 6 crossed runs over a comfort limit "
-                   "(40043, 40070, 40105, 40198, 40348, 40467; up to 8.4 m/s³ of jerk): "
-                   "instant stops for people walking across, and the controller catching "
+                   "(70090, 70094, 70160, 70225, 70294, 70465; up to 9.0 m/s³ of jerk): "
+                   "stops for people stepping into the path, and the controller catching "
                    "up after a stop")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     crossed = [r for r in sweep if r["crossed"]]
@@ -102,10 +135,9 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses about 72 % of the "
-                   "runs in which a footprint-clear way exists (target 98 %); see the "
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 341 of the 481 runs "
+                   "in which a footprint-clear way exists (70.9 %, target 98 %); see the "
                    "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
-    feasible = [r for r in sweep if r["feasible"]]
-    crossed = [r for r in feasible if r["crossed"]]
-    assert len(crossed) >= 0.98 * len(feasible), (len(crossed), len(feasible))
+    v = judge("default", sweep, GAINS.criteria)
+    assert v.success_rate >= GAINS.criteria.success_rate, (v.successes, v.counted)

@@ -157,6 +157,46 @@ def test_verdict_follows_each_criterion():
     assert v.ci95[0] < 0.85 < v.ci95[1]
 
 
+def test_success_over_the_feasible_runs_counts_only_rooms_with_a_way():
+    """Issue 13's target: the rate over the runs in which a footprint-clear way exists.
+    Runs without a way leave the rate, but still count for collisions and comfort."""
+    rows = ([_row(s) for s in range(17)] + [_row(17, crossed=False)]
+            + [{**_row(s, crossed=False), "feasible": False} for s in (18, 19)])
+    for r in rows[:18]:
+        r["feasible"] = True
+    crit = Criteria(success_rate=0.9)
+    over_all = judge("g", rows, crit)
+    assert over_all.success_rate == pytest.approx(17 / 20) and not over_all.passed
+    feas = judge("g", rows, Criteria(success_rate=0.9, success_over="feasible"), worst=20)
+    assert feas.runs == 20 and feas.counted == 18 and feas.successes == 17
+    assert feas.success_rate == pytest.approx(17 / 18) and feas.passed, feas.reasons
+    # the worst run is the one that had a way and did not cross; no-way runs rank last
+    assert feas.worst[0]["seed"] == 17
+    assert "no footprint-clear way" in next(w["why"] for w in feas.worst if w["seed"] == 18)
+    # a collision in a room with no way still fails the set
+    rows[19] = {**_row(19, collision=True), "feasible": False}
+    v = judge("g", rows, Criteria(success_rate=0.9, success_over="feasible"))
+    assert not v.passed and v.collisions == 1
+
+
+def test_the_oracle_marks_each_row_feasible_or_not():
+    """``make_tasks(..., oracle=True)``: every row says whether its room has a way, as
+    :func:`clear_path_exists` decides it for the same scenario (in this distribution the
+    doorway person of seed 9 blocks the way, those of seeds 8 and 10 do not), a row of a
+    run that raised included."""
+    from wheelchair_twin.pipeline.evaluation.feasible import clear_path_exists
+
+    dist = ScenarioDistribution(start_distance=(2.0, 3.0), person_probability=0.0,
+                                people=(1, 1), people_kinds=("doorway",))
+    tasks = make_tasks(_sets(), dist, 3, seed_offset=8, oracle=True, faults={10: "raise"})
+    rows = [run_one(t) for t in tasks]
+    assert [r["feasible"] for r in rows] == [True, False, True]
+    assert [bool(clear_path_exists(dist.scenario(s))) for s in (8, 9, 10)] == [True, False,
+                                                                               True]
+    assert rows[2]["error"] and not rows[1]["crossed"]
+    assert "feasible" not in run_one(make_tasks(_sets(), dist, 1)[0])
+
+
 @pytest.mark.slow
 def test_scheduler_sweep_of_100_runs_matches_the_pool():
     distributed = pytest.importorskip("distributed")
