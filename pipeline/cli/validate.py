@@ -222,11 +222,11 @@ def summary_text(gf, verdicts: list, res, runs: int, seed_offset: int) -> str:
     for v in verdicts:
         lo, hi = v.ci95
         lines.append("")
-        over = (f" of the {v.counted} runs with a footprint-clear way ({v.runs} runs)"
+        over = (f" of the runs with a footprint-clear way ({v.counted} of {v.runs})"
                 if v.success_over == "feasible" else "")
         lines.append(f"[{'PASS' if v.passed else 'FAIL'}] {v.gain_set}: success "
                      f"{v.successes}/{v.counted if v.counted is not None else v.runs}"
-                     f"{over} = {100 * v.success_rate:.1f} % "
+                     f" = {100 * v.success_rate:.1f} %{over} "
                      f"(95 % CI {100 * lo:.1f}–{100 * hi:.1f} %, need ≥ "
                      f"{100 * v.required_rate:.1f} %), collisions {v.collisions}, "
                      f"comfort violations {v.comfort_violations}, errors {v.errors}")

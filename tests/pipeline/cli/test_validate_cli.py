@@ -107,6 +107,40 @@ def test_format_example_in_the_gains_docstring_loads(tmp_path):
     assert gf.criteria.comfort.peak_jerk_mps3 == 5.0
 
 
+def test_success_over_feasible_leaves_out_the_rooms_with_no_way(tmp_path, capsys):
+    """``success_over = "feasible"``: the doorway person of seed 9 stands where no
+    footprint-clear way is left (pipeline.evaluation.feasible); seeds 8 and 10 have one.
+    The rate counts those two; the summary and the JSON say so; seed 9 is not blamed."""
+    g = _write(tmp_path, """
+runs = 3
+[gains.quick]
+localization = "odometry"
+[scenarios]
+start_distance = [2.0, 3.0]
+person_probability = 0.0
+people = 1
+people_kinds = ["doorway"]
+[criteria]
+success_over = "feasible"
+success_rate = 1.0
+peak_jerk_mps3 = 50.0
+""")
+    out = tmp_path / "v.json"
+    rc = main(["validate", str(g), "--seed-offset", "8", "--workers", "0", "--json", str(out)])
+    text = capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    (v,) = doc["sets"]
+    feasible = {r["seed"]: r["feasible"] for r in doc["runs"]}
+    assert feasible == {8: True, 9: False, 10: True}
+    assert v["runs"] == 3 and v["counted"] == 2 and v["success_over"] == "feasible"
+    crossed = sum(r["success"] for r in doc["runs"] if r["feasible"])
+    assert v["successes"] == crossed and v["success_rate"] == pytest.approx(crossed / 2)
+    assert f"success {crossed}/2 = " in text and "footprint-clear way (2 of 3)" in text
+    assert rc == (0 if crossed == 2 else 1)
+    why9 = next((w["why"] for w in v["worst"] if w["seed"] == 9), "")
+    assert not why9.startswith("not crossed") or "no footprint-clear way" in why9
+
+
 def test_report_has_every_run_plots_and_a_failing_seed(tmp_path, capsys, monkeypatch):
     """A run that raises shows up with its seed and message in the summary, the JSON and
     the CSV; the other runs complete; the set with the error fails (exit 1)."""
