@@ -19,7 +19,7 @@ from wheelchair_twin.pipeline.evaluation.run import run_scenario
 from wheelchair_twin.pipeline.loop import LoopConfig
 from wheelchair_twin.pipeline.sweeps.gains import ScenarioDistribution, load_gains
 from wheelchair_twin.pipeline.sweeps.runner import make_tasks, run_sweep
-from wheelchair_twin.pipeline.sweeps.verdict import judge
+from wheelchair_twin.pipeline.sweeps.verdict import comfort_violations, judge
 from wheelchair_twin.twin.scenario import load
 
 #: the gains file of this sweep (`wheelchair-twin validate models/gains/people.toml
@@ -121,16 +121,16 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: 6 crossed runs over a comfort limit "
-                   "(70090, 70094, 70160, 70225, 70294, 70465; up to 9.0 m/s³ of jerk): "
-                   "stops for people stepping into the path, and the controller catching "
-                   "up after a stop")
+@pytest.mark.xfail(strict=True, reason="not met yet: 9 crossed runs break a comfort limit "
+                   "(jerk up to 9.0 m/s³ in 70090, 70094, 70160, 70225, 70294, 70465; "
+                   "acceleration 1.56 m/s² in 70294; a wall or jamb within 4–7 mm in "
+                   "70242, 70342, 70461)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
+    """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
+    them (acceleration, jerk, clearance, speed near the doorway)."""
     crossed = [r for r in sweep if r["crossed"]]
     assert len(crossed) > RUNS // 2
-    too_hard = [r["seed"] for r in crossed
-                if r["peak_accel_mps2"] > LIMITS.peak_accel_mps2
-                or r["peak_jerk_mps3"] > LIMITS.peak_jerk_mps3]
+    too_hard = [r["seed"] for r in crossed if comfort_violations(r, LIMITS)]
     assert not too_hard
 
 
