@@ -43,11 +43,12 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             turns the chair towards
             the doorway's axis (the line through the doorway along its normal), so that
             it sets off again lined up with the doorway, and it turns only when the
-            footprint check finds the turning footprint free — otherwise it backs
-            straight, never swinging the chair's front or rear into what the laser sees
-            (inside a doorway: the jambs). Give up after ``blocked_timeout`` s. The
-            blockage clock runs on through short bursts of tracking: only
-            ``unblocked_after`` s of uninterrupted tracking reset it (a chair stuck
+            footprint check finds the turning footprint free, and never where a person
+            was ever seen (the turn sweeps the chair's sides, which the laser does not
+            see) — otherwise it backs straight, never swinging the chair's front or rear
+            into what the laser sees (inside a doorway: the jambs). Give up after
+            ``blocked_timeout`` s. The blockage clock runs on through short bursts of
+            tracking: only ``unblocked_after`` s of uninterrupted tracking reset it (a chair stuck
             against a wall alternates track and wait);
 ``done``    the trajectory ended behind the doorway and the chair stopped (or the
             search found no doorway, or the blockage outlasted ``blocked_timeout``).
@@ -613,13 +614,6 @@ class DoorCrossing:
             self._backed = max(self._backed, cfg.backoff_distance)
         if urgent:
             return self._command(*self._brake())
-        if abs(self._measured[0]) >= 0.03:
-            # a blocked path: the gentle stop if it keeps the margins, else the gentlest
-            # that does, at once (waiting for the look-ahead to find the wall lost 0.4 s:
-            # fresh-range runs 60120 and 60277 coasted into a side wall from 0.74 m/s)
-            u, w = self._ease_to_rest()
-            gentle = self._stop_keeps_margins(self.config.stop_decel)
-            return self._command(u, w) if gentle else self._command(*self._brake())
         return self._command(*self._ease_to_rest())
 
     def _ease_to_rest(self) -> tuple[float, float]:
@@ -687,9 +681,13 @@ class DoorCrossing:
         ``backoff_aim`` ahead of the axle's foot on it; turning to face it lines the
         chair up with the doorway — far before the doorway that is facing the doorway,
         inside it, keeping straight. The turn is taken only if the footprint, moved
-        along (u, ω) for ``lookahead`` s, passes the swept-footprint test; else 0.
+        along (u, ω) for ``lookahead`` s, passes the swept-footprint test; else 0. Where a
+        person was ever seen it is 0: a turn sweeps the chair's sides, which the laser
+        does not see, and a person who walked up beside the chair and stopped there is
+        in no memory once their track has faded (held-out run 80164: the turn swung the
+        front corner into one at 0.1 m/s); backing straight sweeps only what is behind.
         """
-        if not self.started:
+        if not self.started or self._met_people:
             return 0.0
         x, y, psi = (float(v) for v in self.localizer.pose)
         door = np.asarray(self.localizer.door, float)

@@ -66,12 +66,23 @@ def test_person_presets_never_touch_a_person(preset):
 @pytest.mark.parametrize("seed", [60120, 60277])
 def test_a_stop_for_a_blocked_path_keeps_off_the_walls(seed):
     """Two runs of a range fresh at the time (60000–60499) that touched a side wall: a
-    detour at 0.74 m/s found blocked 0.45 m from the wall, the chair coasted on the
-    gentle 0.6 m/s² stop until the look-ahead braked, 0.4 s later. Now a stop that does
-    not keep the margins (tested with the drives' lag) is made harder at once."""
+    detour at 0.74 m/s found blocked 0.45 m from the wall; the look-ahead's brake chose
+    a stop that kept the margins only if the drives answered at once. Each stop is now
+    tested after the drives' lag (``loop.BRAKE_LAG``)."""
     m = run_scenario(DIST.scenario(seed), seed=seed).metrics
     assert not m.contacts, m.contacts
     assert m.min_clearance_m > 0.0
+
+
+@pytest.mark.slow
+def test_a_back_off_does_not_turn_into_a_person_standing_unseen_beside_the_chair():
+    """Run 80164 of a range fresh at the time (80000–80199), the one contact found there:
+    a person who walked across in front of the chair stopped beside it, behind the
+    laser's fan; their track faded unseen, and the back-off's turn towards the doorway's
+    axis swung the chair's front corner into them at 0.1 m/s. Where a person was ever
+    seen the back-off now goes straight back."""
+    m = run_scenario(DIST.scenario(80164), seed=80164).metrics
+    assert not _person_contacts(m.contacts), m.contacts
 
 
 @pytest.fixture(scope="module")
@@ -121,10 +132,10 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: 9 crossed runs break a comfort limit "
-                   "(jerk up to 9.0 m/s³ in 70090, 70094, 70160, 70225, 70294, 70465; "
-                   "acceleration 1.56 m/s² in 70294; a wall or jamb within 4–7 mm in "
-                   "70242, 70342, 70461)")
+@pytest.mark.xfail(strict=True, reason="not met yet: 6 crossed runs break a comfort limit "
+                   "(jerk 5.3–9.0 m/s³ in 70160, 70173, 70465: stops for a person "
+                   "stepping into the path; a wall or jamb within 4–6 mm in 70242, "
+                   "70342, 70461)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
     them (acceleration, jerk, clearance, speed near the doorway)."""
@@ -135,8 +146,8 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 341 of the 481 runs "
-                   "in which a footprint-clear way exists (70.9 %, target 98 %); see the "
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 344 of the 481 runs "
+                   "in which a footprint-clear way exists (71.5 %, target 98 %); see the "
                    "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
     v = judge("default", sweep, GAINS.criteria)
