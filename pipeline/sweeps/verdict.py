@@ -133,7 +133,7 @@ def judge(gain_set: str, rows: Sequence[dict], criteria, *, worst: int = 5) -> V
     judged in every row.
     """
     limits = criteria.comfort
-    over = getattr(criteria, "success_over", "all")
+    over = criteria.success_over
     counted = [r for r in rows if over != "feasible" or r.get("feasible", True)]
     n = len(counted)
     k = sum(bool(r.get("success")) for r in counted)
