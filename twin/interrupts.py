@@ -15,6 +15,7 @@ Exit codes: 128 + the signal's number (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -23,7 +24,8 @@ from contextlib import contextmanager
 SIGNALS = tuple(s for s in (getattr(signal, n, None) for n in ("SIGINT", "SIGTERM", "SIGHUP"))
                 if s is not None)
 
-_state = {"signum": None, "raise": True, "installed": False, "sealed": False}
+_state = {"signum": None, "raise": True, "installed": False, "sealed": False,
+          "previous_hook": sys.__unraisablehook__}
 
 
 class Interrupted(KeyboardInterrupt):
@@ -73,6 +75,21 @@ def _handler(signum: int, frame) -> None:
     raise Interrupted(signum)
 
 
+def _unraisable(unraisable) -> None:
+    """``sys.unraisablehook`` while installed: an :class:`Interrupted` raised where Python
+    cannot propagate it — a weakref callback (importlib's module-lock ``cb`` when the
+    signal lands during an import), a ``__del__``, a ctypes callback the frame test missed
+    — would be printed as "Exception ignored in …" with its traceback and lost. Here it is
+    silent, and the same signal comes again in a moment, where it can unwind. Anything else
+    goes to the hook that was there before."""
+    if isinstance(unraisable.exc_value, Interrupted):
+        t = threading.Timer(REDELIVERY_S, _redeliver, (unraisable.exc_value.signum,))
+        t.daemon = True
+        t.start()
+        return
+    _state["previous_hook"](unraisable)
+
+
 def install() -> None:
     """Make SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` (main thread only).
 
@@ -85,6 +102,9 @@ def install() -> None:
         if signal.getsignal(s) is signal.SIG_IGN:
             continue
         signal.signal(s, _handler)
+    if sys.unraisablehook is not _unraisable:
+        _state["previous_hook"] = sys.unraisablehook
+        sys.unraisablehook = _unraisable
     _state["installed"] = True
 
 

@@ -76,3 +76,66 @@ def test_sealed_handler_redelivers_nothing(installed_handler):
     interrupts._redeliver(signal.SIGINT)  # sealed: no signal sent (else the test dies)
     interrupts._handler(signal.SIGINT, None)
     assert interrupts.pending() is None
+
+
+_BUSY_SRC = """
+def busy(*_):
+    if not hit:
+        hit.append(1)
+        os.kill(os.getpid(), signal.SIGINT)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 0.3:  # the handler runs here, where it cannot unwind
+            pass
+"""
+
+
+def _busy_callback(hit: list):
+    scope = {"os": os, "signal": signal, "time": time, "hit": hit}
+    exec(compile(_BUSY_SRC, "<callback>", "exec"), scope)
+    return scope["busy"]
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+@pytest.mark.parametrize("where", ["weakref callback", "__del__"])
+def test_signal_in_a_weakref_callback_or_del_is_raised_after_it(installed_handler,
+                                                               monkeypatch, where):
+    """CI, stop 20: SIGINT landed in importlib's module-lock weakref callback during an
+    import of run-record, and Python printed "Exception ignored in <function
+    _get_module_lock.<locals>.cb>" with a traceback. The unraisable hook keeps it silent and
+    the signal is raised again after the callback."""
+    import gc
+    import weakref
+
+    ignored = []
+    monkeypatch.setitem(interrupts._state, "previous_hook", lambda u: ignored.append(u))
+    monkeypatch.setattr(sys, "unraisablehook", interrupts._unraisable)
+    hit: list = []
+    busy = _busy_callback(hit)
+
+    class Thing:
+        pass
+
+    if where == "__del__":
+        Thing.__del__ = lambda self: busy()
+    with pytest.raises(interrupts.Interrupted):
+        thing = Thing()
+        ref = weakref.ref(thing, busy) if where == "weakref callback" else None
+        del thing
+        gc.collect()
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 2.0:  # the redelivery lands here
+            pass
+    del ref
+    assert hit and ignored == [], [str(u.exc_value) for u in ignored]
+    assert interrupts.pending() == signal.SIGINT
+
+
+def test_other_unraisable_exceptions_go_to_the_previous_hook(monkeypatch):
+    seen = []
+    monkeypatch.setitem(interrupts._state, "previous_hook", lambda u: seen.append(u))
+
+    class U:
+        exc_value = ValueError("x")
+
+    interrupts._unraisable(U)
+    assert seen == [U]
