@@ -38,7 +38,8 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             ``backoff_distance`` (a person may be waiting for the chair to make room, or
             the chair has nosed into a wall or a jamb) — from rest, and no farther than
             the chair drove forward along its heading since it last turned (the space
-            behind is known clear only there). A back-off, once begun, runs to its end
+            behind is known clear only there; at the start, ``start_room_behind``,
+            default none). A back-off, once begun, runs to its end
             (or for at most twice its nominal time, should the chair not get back); it
             turns the chair towards
             the doorway's axis (the line through the doorway along its normal), so that
@@ -138,6 +139,7 @@ class LoopConfig:
     stop_decel: float = 0.6  # m/s² of commanded speed while stopping for a blocked door
     backoff_after: float = 3.0  # s blocked before the chair backs off to make room
     backoff_distance: float = 0.4  # m it backs off (once per blockage)
+    start_room_behind: float = 0.0  # m behind the chair taken as clear before it drove
     backoff_speed: float = 0.12  # m/s
     backoff_turn_rate: float = 0.3  # rad/s at most, turning towards the door while backing
     backoff_aim: float = 1.0  # m: the back-off faces the doorway's axis this far ahead
@@ -204,10 +206,11 @@ class DoorCrossing:
         self._people_seen = False  # a person (a confirmed track) was seen while searching
         self._met_people = False  # a person (a confirmed track) was seen at all
         self._dr = np.zeros(3)  # dead-reckoned axle pose (encoders): the search's frame
-        # dead-reckoned pose where the heading was last set; at the start the chair takes
-        # it that it got where it stands driving forward (``backoff_distance`` behind it
-        # is clear: it was put there, or drove there, with room to back)
-        self._drive_ref = np.array([-cfg.backoff_distance - 0.05, 0.0, 0.0])
+        # dead-reckoned pose where the heading was last set; at the start only
+        # ``start_room_behind`` behind the chair counts as clear: the laser has never seen
+        # behind it (a random room put the rear 0.42 m from a wall, and a back-off into
+        # the 0.4 m it used to take as clear ended 4 mm from it)
+        self._drive_ref = np.array([-cfg.start_room_behind - 0.05, 0.0, 0.0])
         self._last_cmd = (0.0, 0.0)
         self._door_normal: np.ndarray | None = None
         self._door_radius = cfg.clearance.jamb_radius
@@ -669,7 +672,7 @@ class DoorCrossing:
         """How far the chair may back off into space it knows is clear: the distance it
         has driven forward along its present heading since it last turned (its body was
         there; the laser sees only ahead, so what lies behind a chair that turned in place
-        is unknown). At the start it takes ``backoff_distance`` behind it as clear."""
+        is unknown). At the start it takes ``start_room_behind`` behind it as clear."""
         x, y, psi = (float(v) for v in self._dr)
         rx, ry, _ = (float(v) for v in self._drive_ref)
         return max(0.0, (x - rx) * math.cos(psi) + (y - ry) * math.sin(psi) - 0.05)

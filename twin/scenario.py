@@ -593,8 +593,8 @@ def random_scenario(
         raise RuntimeError("could not place the chair")
     bearing = math.atan2(mid[1] - pos[1], mid[0] - pos[0])
     psi = bearing + float(rng.uniform(-heading_offset, heading_offset))
-    for _ in range(50):  # rare (1 seed in 400): the chair would stand in a wall
-        if _footprint_inside(pos, psi, width, depth, dr):
+    for _ in range(50):  # rare (1 seed in 100): the chair would stand in or at a wall
+        if _footprint_inside(pos, psi, width, depth, dr, START_ROOM):
             break
         psi = bearing + float(rng.uniform(-heading_offset, heading_offset))
     crowd = []
@@ -615,10 +615,16 @@ def random_scenario(
     )
 
 
+#: m at least between the start footprint of a random room's chair and its walls: a start
+#: 5 mm from a wall (seed 70461) failed the comfort criterion's clearance before it moved
+START_ROOM = 0.1
+
+
 def _footprint_inside(pos: np.ndarray, psi: float, width: float, depth: float,
-                      door: Door) -> bool:
-    """Is the default chair's footprint at (pos, psi) clear of the room's walls (its
-    corners inside the interior, or in the doorway)?"""
+                      door: Door, room: float = 0.0) -> bool:
+    """Is the default chair's footprint at (pos, psi) clear of the room's walls by
+    ``room`` (its corners that far inside the interior, or in the doorway; the nearest
+    point of a rectangle to a straight wall is a corner)?"""
     from wheelchair_twin.twin.chair import ChairParameters
 
     p = ChairParameters()
@@ -627,7 +633,8 @@ def _footprint_inside(pos: np.ndarray, psi: float, width: float, depth: float,
     for fx in (-p.rear, p.front):
         for fy in (-p.width / 2, p.width / 2):
             x, y = pos[0] + c * fx - s * fy, pos[1] + s * fx + c * fy
-            if not (0.0 < x < width and 0.0 < y and (y < depth or x0 < x < x1)):
+            if not (room < x < width - room and room < y
+                    and (y < depth - room or x0 + room < x < x1 - room)):
                 return False
     return True
 

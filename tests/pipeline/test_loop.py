@@ -274,11 +274,30 @@ def test_a_back_off_runs_to_its_end_and_lines_the_chair_up():
     front corner comes within the footprint margin of the side wall. The back-off, once
     begun, runs its full distance (it was cut short as soon as the footprint check
     cleared, and the chair crept on in stops and starts until the blockage timed out),
-    turning the chair towards the doorway's axis, and the chair crosses."""
+    turning the chair towards the doorway's axis, and the chair crosses. The blockage is
+    at the start, so the back-off needs room behind the start: the default takes none as
+    clear (the laser never saw it), and this chair is told 0.4 m (``start_room_behind``);
+    with the default it waits and times out, safely."""
     from wheelchair_twin.twin.scenario import random_scenario
 
-    r = run_scenario(random_scenario(1044, person_probability=1 / 3), seed=1044)
+    r = run_scenario(random_scenario(1044, person_probability=1 / 3), seed=1044,
+                     config=LoopConfig(start_room_behind=0.4))
     assert r.metrics.crossed and not r.metrics.collision, r.metrics.result
     back = _backing(r)
     assert sum(-s.u for s in back) * 0.1 >= 0.35
     assert any(abs(s.w_ref) > 0.05 for s in back)  # it turned where that was free
+
+
+def test_no_back_off_into_what_the_laser_never_saw_behind_the_chair():
+    """The chair starts with its rear 0.12 m from the back wall, which the laser (ahead
+    only) has never seen, and a person walks from the doorway straight at it: a person
+    coming towards the chair makes it back off, but only into space it drove through.
+    It used to take the 0.4 m behind its start as clear and backed to 16 mm from the wall
+    (below the 0.05 m wall margin and the 0.02 m of the comfort criterion)."""
+    walker = PersonPath(np.array([[2.25, 5.6, 0.0], [2.25, 5.6, 1.0], [2.25, 1.9, 4.7],
+                                  [2.25, 1.9, 40.0]]))
+    sc = dataclasses.replace(load("door-person"), start=np.array([2.25, 0.37, math.pi / 2]),
+                             people=(walker,))
+    r = run_scenario(sc, seed=0)
+    assert not r.metrics.collision
+    assert r.metrics.min_clearance_m >= 0.1, r.metrics.min_clearance_m

@@ -42,6 +42,18 @@ def test_random_scenario_is_seeded_and_respects_ranges():
         assert abs(off) <= math.radians(45) + 1e-9
 
 
+@pytest.mark.parametrize("seed", [70461, 20159, 70004, 201, 20036])
+def test_random_rooms_start_the_chair_clear_of_the_walls(seed):
+    """The generator keeps the start footprint START_ROOM (0.1 m) from the walls by its
+    own corner arithmetic; MuJoCo's geometry (the twin's clearance, mj_geomDistance)
+    must agree. These seeds' starts were 5–62 mm from a wall before (70461: 5 mm, a
+    comfort-criterion failure that the chair never caused)."""
+    from wheelchair_twin.pipeline.sweeps.gains import ScenarioDistribution
+
+    sc = ScenarioDistribution(person_probability=0.0, people=(0, 3)).scenario(seed)
+    assert Twin(sc, seed=0).truth().clearance >= 0.1 - 1e-6
+
+
 def test_user_mjcf_room_with_door_jambs(tmp_path):
     f = tmp_path / "mine.toml"
     f.write_text(f"""
