@@ -564,7 +564,8 @@ def random_scenario(
     doorway, the room turned).
 
     The start is ``start_distance`` from the door's midpoint (axle centre), the heading is
-    within ``±heading_offset`` of the bearing to the door; rooms are sized to fit.
+    within ``±heading_offset`` of the bearing to the door (redrawn until the footprint
+    keeps :data:`START_ROOM` from the walls); rooms are sized to fit.
     ``person_probability`` is the chance of the doorway-crossing person of the first
     sweeps; ``people`` (a count or a [low, high] range, uniform) adds that many people of
     ``people_kinds`` (:func:`_random_people`). People and clutter each come from a stream
