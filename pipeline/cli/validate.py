@@ -113,6 +113,19 @@ def _save_fig(fig, path: Path) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
+def disposition_rates(rows: list[dict], gain_set: str, success_over: str,
+                      dispositions=("left", "middle", "right")) -> list[float]:
+    """Success (%) of ``gain_set`` per door disposition, over the runs its verdict's rate
+    counts: all, or with ``success_over`` "feasible" those whose room has a
+    footprint-clear way (a row without ``feasible`` counts); 0 where none."""
+    rates = []
+    for d in dispositions:
+        sel = [r for r in rows if r["gain_set"] == gain_set and r.get("disposition") == d
+               and (success_over != "feasible" or r.get("feasible", True))]
+        rates.append(100 * sum(bool(r["success"]) for r in sel) / len(sel) if sel else 0.0)
+    return rates
+
+
 def plot_report(rows: list[dict], verdicts: list, outdir: Path) -> list[Path]:
     """Histograms of the metrics, metrics against door width, success by disposition."""
     import matplotlib
@@ -181,18 +194,17 @@ def plot_report(rows: list[dict], verdicts: list, outdir: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(7, 4))
     disps = ("left", "middle", "right")
     width = 0.8 / max(1, len(names))
+    over = {v.gain_set: v.success_over for v in verdicts}
     for i, n in enumerate(names):
-        rates = []
-        for d in disps:
-            sel = [r for r in rows if r["gain_set"] == n and r.get("disposition") == d]
-            rates.append(100 * sum(r["success"] for r in sel) / len(sel) if sel else 0.0)
+        rates = disposition_rates(rows, n, over[n], disps)
         ax.bar(np.arange(3) + i * width - 0.4 + width / 2, rates, width, color=colors[n],
                label=n)
     ax.set_xticks(range(3), disps)
     ax.set_ylabel("success (%)")
     ax.set_ylim(0, 105)
     ax.legend(fontsize=8)
-    ax.set_title("success by door disposition")
+    ax.set_title("success by door disposition"
+                 + (" (runs with a footprint-clear way)" if "feasible" in over.values() else ""))
     fig.tight_layout()
     out.append(outdir / "by_disposition.png")
     _save_fig(fig, out[-1])

@@ -252,3 +252,17 @@ def test_example_good_set_passes_and_bad_set_fails_on_100_runs(tmp_path, capsys)
     assert good["passed"], good["reasons"]
     assert good["errors"] == 0 and good["collisions"] == 0
     assert not bad["passed"] and bad["success_rate"] < good["ci95"][0]
+
+
+def test_success_by_disposition_counts_the_runs_the_verdict_counts():
+    """by_disposition.png's bars: with success_over "feasible" a room with no way is left
+    out, as the verdict leaves it out (hand-written rows)."""
+    from wheelchair_twin.pipeline.cli.validate import disposition_rates
+
+    rows = [dict(gain_set="g", disposition="left", success=True, feasible=True),
+            dict(gain_set="g", disposition="left", success=False, feasible=False),
+            dict(gain_set="g", disposition="right", success=False, feasible=True),
+            dict(gain_set="g", disposition="right", success=True),  # no oracle: counted
+            dict(gain_set="other", disposition="left", success=False, feasible=True)]
+    assert disposition_rates(rows, "g", "all") == [50.0, 0.0, 50.0]
+    assert disposition_rates(rows, "g", "feasible") == [100.0, 0.0, 50.0]
