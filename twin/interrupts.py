@@ -60,6 +60,13 @@ def _redeliver(signum: int) -> None:
         os.kill(os.getpid(), signum)
 
 
+def _redeliver_later(signum: int) -> None:
+    """The same signal again in :data:`REDELIVERY_S` s (from a daemon timer thread)."""
+    t = threading.Timer(REDELIVERY_S, _redeliver, (signum,))
+    t.daemon = True
+    t.start()
+
+
 def _handler(signum: int, frame) -> None:
     if _state["sealed"]:
         return
@@ -67,10 +74,7 @@ def _handler(signum: int, frame) -> None:
     if not _state["raise"]:
         return
     if _in_ctypes_callback(frame):
-        # not here: the same signal again in a moment, until it lands where it can unwind
-        t = threading.Timer(REDELIVERY_S, _redeliver, (signum,))
-        t.daemon = True
-        t.start()
+        _redeliver_later(signum)  # not here: again until it lands where it can unwind
         return
     raise Interrupted(signum)
 
@@ -83,9 +87,7 @@ def _unraisable(unraisable) -> None:
     silent, and the same signal comes again in a moment, where it can unwind. Anything else
     goes to the hook that was there before."""
     if isinstance(unraisable.exc_value, Interrupted):
-        t = threading.Timer(REDELIVERY_S, _redeliver, (unraisable.exc_value.signum,))
-        t.daemon = True
-        t.start()
+        _redeliver_later(unraisable.exc_value.signum)
         return
     _state["previous_hook"](unraisable)
 
