@@ -137,6 +137,8 @@ class LoopConfig:
     lookahead: float = 0.5  # s of measured motion the footprint must find free
     check_ahead: float = 8.0  # s of the current trajectory tested every period
     stop_decel: float = 0.6  # m/s² of commanded speed while stopping for a blocked door
+    emergency_decel: float = 2.5  # m/s² of the stop when no gentler one keeps the margins
+    emergency_jerk: float = 5.0  # m/s³: that stop's deceleration grows at most this fast
     backoff_after: float = 3.0  # s blocked before the chair backs off to make room
     backoff_distance: float = 0.4  # m it backs off (once per blockage)
     start_room_behind: float = 0.0  # m behind the chair taken as clear before it drove
@@ -212,6 +214,9 @@ class DoorCrossing:
         # the 0.4 m it used to take as clear ended 4 mm from it)
         self._drive_ref = np.array([-cfg.start_room_behind - 0.05, 0.0, 0.0])
         self._last_cmd = (0.0, 0.0)
+        self._measured = (0.0, 0.0)  # (u, ω) of the encoders, this period
+        self._slowing = 0.0  # m/s² by which u fell over the last period
+        self._emergency = False  # braking with the drives (_brake), to rest once begun
         self._door_normal: np.ndarray | None = None
         self._door_radius = cfg.clearance.jamb_radius
         self._door_width = 0.9  # m, from the latest doorway detection
@@ -267,6 +272,7 @@ class DoorCrossing:
         """Commands (u_ref, ω_ref) for the next period from this observation."""
         t = obs.t
         enc = obs.encoders
+        self._slowing = (self._measured[0] - enc.u) / DT  # m/s², the measured deceleration
         self._measured = (enc.u, enc.w)
         scan = obs.scan
         cfg = self.config
@@ -356,6 +362,7 @@ class DoorCrossing:
             self._backed = 0.0
         self.phase = Phase.TRACK
         self.reason = ""
+        self._emergency = False
         traj = self.path.trajectory
         ref = self._desired(traj, t)
         if traj.done(t) and abs(enc.u) < 0.03 and to_door > 0:
@@ -616,7 +623,7 @@ class DoorCrossing:
             self._backoff_since = None  # backed off: come to rest (below), then replan
             self._backed = max(self._backed, cfg.backoff_distance)
         if urgent:
-            return self._command(*self._brake())
+            return self._brake()
         return self._command(*self._ease_to_rest())
 
     def _ease_to_rest(self) -> tuple[float, float]:
@@ -638,17 +645,78 @@ class DoorCrossing:
         yaw rate scaled with the speed, so the chair stays on its arc) is tested with the
         swept footprint to rest, every margin grown by ``clearance.spare`` (the chair
         does not follow a braking command exactly; without it two gentle stops ended
-        against a wall); the first that passes is taken, else the chair stops at once
-        (the motors' own limit). An instant stop from 0.7 m/s is a jerk of 7 m/s³ at
-        the control period, above the comfort limit; most stops need not be one."""
+        against a wall); the first that passes is taken. If none does, the margins are
+        lost and what is left is to touch nothing: a zero command (the chair coasts down,
+        :meth:`_coast_speeds`) if that keeps the footprint off every obstacle and person,
+        else braking with the drives (:meth:`_model_stop`) to rest — once begun, the stop
+        runs to its end — its deceleration a changing by at most ``emergency_jerk``·DT a
+        period from what the encoders measured, up to ``emergency_decel``, and at most
+        √(2 J |u|) (J = ``emergency_jerk``) so that it falls back to 0 at that rate as the
+        speed does: the comfort limit of the jerk bounds the start and the end of the
+        stop alike.
+        An instant stop from 0.7 m/s is a jerk above the comfort limit at the control
+        period; most stops need not be one. Returns the command (and notes what it
+        expects the chair to do, :meth:`_command`)."""
         u0, w0 = (float(v) for v in self._measured)
         if abs(u0) < 0.03:
-            return 0.0, 0.0
-        for decel in (self.config.stop_decel, 1.0, 1.4):
-            if self._stop_keeps_margins(decel):
-                u = math.copysign(max(0.0, abs(u0) - decel * DT), u0)
-                return u, w0 * u / u0
-        return 0.0, 0.0
+            self._emergency = False
+            return self._command(0.0, 0.0)
+        if not self._emergency:
+            for decel in (self.config.stop_decel, 1.0, 1.4):
+                if self._stop_keeps_margins(decel):
+                    u = math.copysign(max(0.0, abs(u0) - decel * DT), u0)
+                    return self._command(u, w0 * u / u0)
+            known = self._known
+            touch = replace(known, margins=np.zeros(len(known.margins)), person_margin=0.0)
+            if self._speeds_keep_margins(self._coast_speeds(u0), touch, spare=0.0):
+                return self._command(0.0, 0.0)
+        # brake with the drives, to rest: the deceleration a grows and falls by at most
+        # J·DT a period, and a ≤ √(2 J |u|), so that it can fall to 0 as u does
+        self._emergency = True
+        cfg = self.config
+        J = cfg.emergency_jerk
+        slowing = max(0.0, self._slowing * math.copysign(1.0, u0))  # along the motion
+        decel = min(cfg.emergency_decel, slowing + J * DT, math.sqrt(2.0 * J * abs(u0)))
+        return self._model_stop(u0, w0, max(decel, slowing - J * DT, 0.1))
+
+    def _coast_speeds(self, u0: float) -> np.ndarray:
+        """Speeds each period of a chair given u_ref = 0 from ``u0``, by the model with θ̂:
+        u decays with the time constant θ1/θ4 (:meth:`_model_stop`), after ``BRAKE_LAG``
+        at u0, down to 1 cm/s."""
+        t1, t4 = (float(v) for v in self.controller.theta_hat[[0, 3]])
+        e = math.exp(-t4 * DT / t1) if t1 > 0 and t4 > 0 else 0.9
+        n = int(math.ceil(math.log(0.01 / max(abs(u0), 0.011)) / math.log(e)))
+        lag = int(round(BRAKE_LAG / DT))
+        return np.array([u0] * lag + [u0 * e ** (k + 1) for k in range(max(n, 1))] + [0.0])
+
+    def _model_stop(self, u0: float, w0: float, decel: float) -> tuple[float, float]:
+        """The command that brings the measured (u0, ω0) to (u1, ω1 = ω0·u1/u0), u1 = |u0| −
+        ``decel``·DT towards 0, by the end of the period, by the dynamic model with θ̂
+        (paper §II-E 1). Held for the period, the model's velocity equations are linear
+        and first order: u̇ = (u_ref + θ3ω² − θ4u)/θ1 relaxes u to u_∞ = (u_ref + θ3ω²)/θ4
+        with time constant θ1/θ4, so u1 = u_∞ + (u0 − u_∞)E, E = exp(−θ4 DT/θ1), gives
+        u_ref = θ4 (u1 − u0 E)/(1 − E) − θ3ω̄², ω̄² the mean of ω² over the period were ω
+        linear in time; ω likewise with ω_∞ = ω_ref/(θ5ū + θ6) and time constant
+        θ2/(θ5ū + θ6), ū the mean of u0 and u1 (the equations couple through θ3ω² and
+        θ5uω; up to 1 rad/s the chair lands within 1e-3 m/s of (u1, ω1):
+        tests/pipeline/test_braking.py). A braking command of 0 leaves the chair to coast
+        down with that time constant — θ1/θ4 ≈ 0.4 s, 0.3 m from 0.7 m/s for the 55 kg
+        chair, more for a heavier one; this one brakes with the drives (a negative
+        u_ref while u > 0), as hard as ``decel``, never into reverse.
+
+        The command of the next gentle stop (:meth:`_ease_to_rest`) starts from u1, not
+        from the braking command."""
+        t1, t2, t3, t4, t5, t6 = (float(v) for v in self.controller.theta_hat)
+        u1 = math.copysign(max(0.0, abs(u0) - decel * DT), u0)
+        w1 = w0 * u1 / u0 if abs(u0) > 1e-9 else 0.0
+        e = math.exp(-t4 * DT / t1)
+        w2 = (w0 * w0 + w0 * w1 + w1 * w1) / 3.0  # ω² over the period, ω taken linear
+        u_ref = t4 * (u1 - u0 * e) / (1.0 - e) - t3 * w2
+        kw = t5 * 0.5 * (u0 + u1) + t6  # u likewise, in ω's equation
+        ew = math.exp(-kw * DT / t2) if kw > 1e-6 else 1.0
+        w_ref = kw * (w1 - w0 * ew) / (1.0 - ew) if ew < 1.0 else w1
+        self._command(u1, w1)  # what a gentle stop after this one starts from, and the
+        return u_ref, w_ref  # speed the SLAM's prediction takes (slam_odometry "command")
 
     def _stop_keeps_margins(self, decel: float) -> bool:
         """Does a stop from the measured motion at ``decel`` m/s², on its arc, keep every
@@ -656,17 +724,23 @@ class DoorCrossing:
         answers a command ``BRAKE_LAG`` s late (its drives' response; a loaded chair
         stopping from 0.6 m/s kept its speed for 0.2 s), so the stop is tested after
         that long at the present motion."""
-        u0, w0 = (float(v) for v in self._measured)
+        u0 = float(self._measured[0])
         if abs(u0) < 0.03:
             return True
         lag = int(round(BRAKE_LAG / DT))
         n = int(math.ceil(abs(u0) / (decel * DT)))
         us = np.array([u0] * lag + [math.copysign(max(0.0, abs(u0) - decel * DT * (k + 1)), u0)
                                     for k in range(n)])
-        ws = w0 * us / u0
+        return self._speeds_keep_margins(us, self._known, self.config.clearance.spare)
+
+    def _speeds_keep_margins(self, us: np.ndarray, obstacles: Obstacles, spare: float) -> bool:
+        """Does the measured motion, its speed going through ``us`` (one a period) and its
+        yaw rate scaled with it (the same arc), keep the margins of ``obstacles`` + ``spare``?"""
+        u0, w0 = (float(v) for v in self._measured)
+        ws = w0 * us / u0 if abs(u0) > 1e-9 else np.zeros_like(us)
         poses = motion_poses(self.localizer.pose, us, ws, DT)
-        return first_conflict(poses, self._known.t + DT * np.arange(len(us) + 1), self.body,
-                              self._known, spare=self.config.clearance.spare).clear
+        return first_conflict(poses, obstacles.t + DT * np.arange(len(us) + 1), self.body,
+                              obstacles, spare=spare).clear
 
     def _room_behind(self) -> float:
         """How far the chair may back off into space it knows is clear: the distance it

@@ -22,6 +22,10 @@ v_slow = 0.45
 a_max = 1.0
 j_max = 2.0
 localization = "slam"    # pose source of the loop: "slam" or "odometry" (quicker sweeps)
+start_room_behind = 0.0  # m behind the start known clear (a back-off may use it before the
+                         # chair drove; 0: the laser never saw it)
+emergency_decel = 2.5    # m/s² of the stop when no gentler one keeps the margins, reached
+emergency_jerk = 5.0     #   at this rate (m/s³)
 
 # [gains.mine]           # a set may run your own controller instead (README "Python API"):
 # policy = "my_policy.py:MyPolicy"   # module:Class or file.py:Class (relative to this
@@ -130,6 +134,15 @@ GAIN_SET = Table(fields={
                     doc="planned jerk limit (default 2.0)"),
     "localization": Choice(options=("slam", "odometry"), default="slam",
                            doc="pose source of the loop"),
+    "start_room_behind": Number(lo=0.0, hi=2.0, unit="m",
+                                doc="room behind the chair's start taken as clear for a "
+                                "back-off before it drove (default 0: the laser never saw "
+                                "it; pipeline.loop.LoopConfig)"),
+    "emergency_decel": Number(lo=0.5, hi=5.0, unit="m/s²",
+                              doc="the stop when no gentler one keeps the margins, braking "
+                              "with the drives by the model θ̂ (default 2.5)"),
+    "emergency_jerk": Number(lo=0.5, hi=100.0, unit="m/s³",
+                             doc="how fast that stop's deceleration may grow (default 5)"),
     "policy": Text(max_len=1000, doc="run this controller instead of the paper's pipeline: "
                    "module:Class or file.py:Class (relative to this file's folder); the set "
                    "has no other key then"),
@@ -326,6 +339,9 @@ def gain_set(src: Path, name: str, d: dict) -> GainSet:
         raise InputError(src, f"{w}.v_slow", f"must not exceed v_max = {lim.v_max:g} m/s, "
                          f"got {lim.v_slow:g}")
     cfg = LoopConfig(gains=g, limits=lim, adapt=v["adapt"], localization=v["localization"])
+    for key in ("start_room_behind", "emergency_decel", "emergency_jerk"):
+        if v[key] is not None:
+            setattr(cfg, key, v[key])
     return GainSet(name, cfg)
 
 

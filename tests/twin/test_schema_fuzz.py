@@ -172,6 +172,9 @@ def test_valid_gain_sets_load(fields):
         assert gs.config.localization == fields["localization"]
     if "theta0" in fields:
         assert list(gs.config.gains.theta0) == list(fields["theta0"])
+    for key in ("start_room_behind", "emergency_decel", "emergency_jerk"):
+        if key in fields:
+            assert getattr(gs.config, key) == fields[key]
 
 
 @FUZZ
