@@ -135,9 +135,9 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: 3 crossed runs break a comfort limit "
-                   "(jerk 5.3–9.0 m/s³ in 70160, 70173, 70465: stops for a person "
-                   "stepping into the path)")
+@pytest.mark.xfail(strict=True, reason="not met yet: 12 crossed runs break a comfort limit "
+                   "(jerk 5.0–7.9 m/s³, 3 of them also 1.7 m/s²: stops with the drives "
+                   "for a person stepping into the path)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
     them (acceleration, jerk, clearance, speed near the doorway)."""
@@ -148,8 +148,8 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 343 of the 481 runs "
-                   "in which a footprint-clear way exists (71.3 %, target 98 %); see the "
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 344 of the 481 runs "
+                   "in which a footprint-clear way exists (71.5 %, target 98 %); see the "
                    "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
     v = judge("default", sweep, GAINS.criteria)
