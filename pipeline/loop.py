@@ -677,7 +677,11 @@ class DoorCrossing:
         J = cfg.emergency_jerk
         slowing = max(0.0, self._slowing * math.copysign(1.0, u0))  # along the motion
         decel = min(cfg.emergency_decel, slowing + J * DT, math.sqrt(2.0 * J * abs(u0)))
-        return self._model_stop(u0, w0, max(decel, slowing - J * DT, 0.1))
+        u_ref, w_ref, u1, w1 = self._model_stop(u0, w0, max(decel, slowing - J * DT, 0.1))
+        # the gentle stop after this one and the SLAM's prediction (slam_odometry
+        # "command") take the speed the chair is brought to, not the braking command
+        self._command(u1, w1)
+        return u_ref, w_ref
 
     def _coast_speeds(self, u0: float) -> np.ndarray:
         """Speeds each period of a chair given u_ref = 0 from ``u0``, by the model with θ̂:
@@ -689,9 +693,11 @@ class DoorCrossing:
         lag = int(round(BRAKE_LAG / DT))
         return np.array([u0] * lag + [u0 * e ** (k + 1) for k in range(max(n, 1))] + [0.0])
 
-    def _model_stop(self, u0: float, w0: float, decel: float) -> tuple[float, float]:
-        """The command that brings the measured (u0, ω0) to (u1, ω1 = ω0·u1/u0), u1 = |u0| −
-        ``decel``·DT towards 0, by the end of the period, by the dynamic model with θ̂
+    def _model_stop(self, u0: float, w0: float,
+                    decel: float) -> tuple[float, float, float, float]:
+        """(u_ref, ω_ref, u1, ω1): the command that brings the measured (u0, ω0) to
+        (u1, ω1 = ω0·u1/u0), u1 = |u0| − ``decel``·DT towards 0, by the end of the
+        period, by the dynamic model with θ̂
         (paper §II-E 1). Held for the period, the model's velocity equations are linear
         and first order: u̇ = (u_ref + θ3ω² − θ4u)/θ1 relaxes u to u_∞ = (u_ref + θ3ω²)/θ4
         with time constant θ1/θ4, so u1 = u_∞ + (u0 − u_∞)E, E = exp(−θ4 DT/θ1), gives
@@ -702,10 +708,7 @@ class DoorCrossing:
         tests/pipeline/test_braking.py). A braking command of 0 leaves the chair to coast
         down with that time constant — θ1/θ4 ≈ 0.4 s, 0.3 m from 0.7 m/s for the 55 kg
         chair, more for a heavier one; this one brakes with the drives (a negative
-        u_ref while u > 0), as hard as ``decel``, never into reverse.
-
-        The command of the next gentle stop (:meth:`_ease_to_rest`) starts from u1, not
-        from the braking command."""
+        u_ref while u > 0), as hard as ``decel``, never into reverse."""
         t1, t2, t3, t4, t5, t6 = (float(v) for v in self.controller.theta_hat)
         u1 = math.copysign(max(0.0, abs(u0) - decel * DT), u0)
         w1 = w0 * u1 / u0 if abs(u0) > 1e-9 else 0.0
@@ -715,8 +718,7 @@ class DoorCrossing:
         kw = t5 * 0.5 * (u0 + u1) + t6  # u likewise, in ω's equation
         ew = math.exp(-kw * DT / t2) if kw > 1e-6 else 1.0
         w_ref = kw * (w1 - w0 * ew) / (1.0 - ew) if ew < 1.0 else w1
-        self._command(u1, w1)  # what a gentle stop after this one starts from, and the
-        return u_ref, w_ref  # speed the SLAM's prediction takes (slam_odometry "command")
+        return u_ref, w_ref, u1, w1
 
     def _stop_keeps_margins(self, decel: float) -> bool:
         """Does a stop from the measured motion at ``decel`` m/s², on its arc, keep every

@@ -35,15 +35,15 @@ def test_the_emergency_stop_reaches_the_speed_it_aims_at(u0, w0, decel):
     taken at their means over the period, which the docstring bounds at 1e-3 m/s (rad/s)
     up to 1 rad/s."""
     loop = _loop()
-    u_ref, w_ref = loop._model_stop(u0, w0, decel)
+    u_ref, w_ref, u_aim, w_aim = loop._model_stop(u0, w0, decel)
     chair = IdealChair(THETA, a=CHAIR.control_point, state=np.array([0, 0, 0, u0, w0]))
     chair.step(u_ref, w_ref, DT)
     u1 = max(u0 - decel * DT, 0.0)
     tol = 1e-7 if w0 == 0 else 1e-3
     assert chair.state[3] == pytest.approx(u1, abs=tol)
     assert chair.state[4] == pytest.approx(w0 * u1 / u0, abs=tol)
+    assert (u_aim, w_aim) == pytest.approx((u1, w0 * u1 / u0))
     assert u_ref < 0.0  # it brakes with the drives: a zero command would coast
-    assert loop._last_cmd[0] == pytest.approx(u1)  # the easing and the SLAM take u1
 
 
 def test_a_zero_command_coasts_as_the_coast_profile_says():
@@ -60,3 +60,21 @@ def test_a_zero_command_coasts_as_the_coast_profile_says():
     assert profile[-2] <= 0.01 and profile[-1] == 0.0
     tau = THETA[0] / THETA[3]
     assert len(profile) - lag - 1 == math.ceil(math.log(0.01 / 0.7) / (-DT / tau))
+
+
+def test_a_stop_with_the_drives_grows_its_deceleration_by_the_jerk_limit_and_notes_its_aim():
+    """Once begun (``_emergency``) the stop goes on without the margin tests: from steady
+    0.7 m/s the deceleration starts at emergency_jerk·DT = 0.5 m/s², then grows by 0.5 a
+    period with what the encoders measure; the loop notes the speed it aims at (for the
+    gentle stop after it and the SLAM's command odometry), not the braking command."""
+    loop = _loop()
+    loop._emergency = True
+    loop._measured, loop._slowing = (0.7, 0.0), 0.0
+    u_ref, w_ref = loop._brake()
+    assert loop._last_cmd == pytest.approx((0.65, 0.0))
+    assert (u_ref, w_ref) == pytest.approx(loop._model_stop(0.7, 0.0, 0.5)[:2])
+    loop._measured, loop._slowing = (0.65, 0.0), 0.5
+    loop._brake()
+    assert loop._last_cmd == pytest.approx((0.55, 0.0))  # 1.0 m/s²
+    loop._measured, loop._slowing = (0.02, 0.0), 1.0
+    assert loop._brake() == (0.0, 0.0) and not loop._emergency  # at rest: over

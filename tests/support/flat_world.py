@@ -18,7 +18,9 @@ met those inputs may depend on their quirks. This world shares none of them:
 
 The truth of a run (the footprint's gap to every person and every wall, whether the whole
 footprint got past the door wall) is computed here from the same geometry, exactly, and
-never handed to the pipeline: it sees :class:`twin.observation.Observation` only.
+never handed to the pipeline: it sees :class:`twin.observation.Observation` only. The
+gaps are written here again rather than taken from ``pipeline.planning.footprint.gaps``:
+a judge that shares the pipeline's own geometry would share its mistakes.
 Nothing stops the chair at a wall: a negative gap is a collision the test reports.
 """
 
