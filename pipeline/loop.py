@@ -7,7 +7,9 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             ``search_timeout`` s when people were seen, as one may hide the doorway)
             looking for one, each turn tested with the swept footprint against the
             obstacle memory (kept in a dead-reckoned frame until the SLAM starts; the
-            other way round, or wait, when it is not free). The
+            other way round when it is not free; when neither way is, it drives
+            straight to make room, forward or, where the laser has looked, back,
+            by at most ``SEARCH_SHIFT`` in all, and waits when it cannot). The
             SLAM starts at the first doorway detected, its frame the chair's pose then
             (paper §II-D), and the chair sets off; the doorway must then be *confirmed in
             the SLAM frame* — seen at the same place in 3 scans
@@ -97,6 +99,13 @@ DT = 0.1
 #: s the chair keeps its motion after a braking command, in the stop test
 #: (:meth:`DoorCrossing._stop_keeps_margins`)
 BRAKE_LAG = 0.2
+
+
+#: most the search drives straight in all to make room to turn (m), its speed (m/s) and
+#: the look-ahead of its footprint test (s): :meth:`DoorCrossing._make_room`
+SEARCH_SHIFT = 0.4
+SHIFT_SPEED = 0.1
+SHIFT_LOOKAHEAD = 1.5
 
 
 class Phase(StrEnum):
@@ -206,6 +215,8 @@ class DoorCrossing:
         self._search_time = 0.0  # s spent searching
         self._search_dir = 1.0  # the search turns left (+1) or right (−1)
         self._people_seen = False  # a person (a confirmed track) was seen while searching
+        self._shifted = 0.0  # m driven straight while searching, to make room to turn
+        self._turned = np.zeros(3)  # rad: the search's heading from its start, its least, most
         self._met_people = False  # a person (a confirmed track) was seen at all
         self._dr = np.zeros(3)  # dead-reckoned axle pose (encoders): the search's frame
         # dead-reckoned pose where the heading was last set; at the start only
@@ -562,6 +573,8 @@ class DoorCrossing:
         cfg = self.config
         self.phase = Phase.SEARCH
         self._search_time += DT
+        h = self._turned[0] + self._measured[1] * DT
+        self._turned = np.array([h, min(self._turned[1], h), max(self._turned[2], h)])
         self._people_seen |= any(tr.hits >= cfg.memory.confirm for tr in self.memory.tracks)
         if self._searched > 2 * math.pi and (
                 not self._people_seen or self._search_time > cfg.search_timeout):
@@ -572,12 +585,37 @@ class DoorCrossing:
         ahead = cfg.search_lookahead
         if self._path_obstructed(0.0, w, ahead):
             if self._path_obstructed(0.0, -w, ahead):
-                self.reason = "someone beside the chair: waiting to turn"
-                return self._command(0.0, 0.0)
+                return self._make_room()
             self._search_dir, w = -self._search_dir, -w
+        if abs(self._last_cmd[0]) > 0.02:  # it made room: come to rest, then turn
+            return self._command(*self._ease_to_rest())
         self.reason = ""
         self._searched += abs(w) * DT
         return self._command(0.0, w)
+
+    def _make_room(self) -> tuple[float, float]:
+        """Neither turn of the search is free (someone stands within the reach of the
+        chair's corners): drive straight at ``SHIFT_SPEED`` while the footprint test of
+        ``SHIFT_LOOKAHEAD`` s of it passes, forward (into what the laser sees) or else
+        back, the latter only where the laser has looked: when the heading is a quarter
+        turn from either end of the headings the search turned through, the fan (±90°)
+        has pointed straight behind the chair, and the memory holds what is there
+        (but for the ring within the laser's 0.62 m of the axle, which no heading
+        shows), by at most ``SEARCH_SHIFT`` in all; the speed changes by
+        ``stop_decel``·DT a period. If neither is free, or the shift is used up, wait."""
+        u_last = self._last_cmd[0]
+        du = self.config.stop_decel * DT
+        self._shifted += abs(self._measured[0]) * DT
+        if self._shifted < SEARCH_SHIFT:
+            h, lo, hi = self._turned.tolist()
+            looked = h - lo >= 0.5 * math.pi or hi - h >= 0.5 * math.pi
+            ways = (SHIFT_SPEED, -SHIFT_SPEED) if looked else (SHIFT_SPEED,)
+            for u in ways:
+                if not self._path_obstructed(u, 0.0, SHIFT_LOOKAHEAD):
+                    self.reason = "someone beside the chair: making room to turn"
+                    return self._command(min(max(u, u_last - du), u_last + du), 0.0)
+        self.reason = "someone beside the chair: waiting to turn"
+        return self._command(*self._ease_to_rest())
 
     def _wait(self, t: float, reason: str, scan: Scan | None) -> tuple[float, float]:
         """Stop and wait: gently (:meth:`_ease_to_rest`) for a blocked path, with the

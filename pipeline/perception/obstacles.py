@@ -21,6 +21,16 @@ standing) is forgotten once it lies inside the fan, hidden by something nearer (
 beam at its bearing ends before it), and has not been hit for ``person_cell_fade`` s (the
 person who stood there behind a jamb or beyond the doorway may have gone, and a wall
 made of them would close the doorway for good). Beside and behind the chair it is kept.
+And a cell whose latest hits came from the blob of one track (tentative or standing: the
+first scans of a walker, before its track is confirmed and found moving, mark cells like
+anyone's) is forgotten as soon as that track, confirmed, is seen again farther than its
+radius + ``gone_after`` from the cell: the person who made it is elsewhere. Without that, the
+first metre of every walker's path stayed in the memory behind the fan for good, and a
+chair searching for its doorway could not turn towards the ghost that blocked its turn
+to see through it. A walker met at the edge of the fan, or too close to be cut from
+what stands behind it, marks cells before any track holds it: a new track claims the
+cells no blob made that were first hit within the last ``claim_window`` s within its
+radius + 0.1 m, so that they go with it.
 
 **People** — detection and tracking of moving objects (DATMO) as in laser people
 trackers: the scan is cut into clusters where neighbouring ranges jump by more than
@@ -77,6 +87,8 @@ class MemoryParams:
     straight: float = 0.025
     max_sigma: float = 0.15  # m: most a track's outline grows by its position's 1-σ
     person_cell_fade: float = 4.0  # s a person's cell hidden inside the fan is kept
+    gone_after: float = 0.25  # m beyond its radius a track is seen from the cells it made
+    claim_window: float = 0.5  # s: a new track claims the anonymous cells this new
 
 
 @dataclass
@@ -90,6 +102,7 @@ class Track:
     hits: int = 1
     misses: int = 0
     seen: float = 0.0  # last time a blob was assigned
+    id: int = -1  # unique within its memory: the owner of the cells its blobs marked
 
     @property
     def speed(self) -> float:
@@ -110,7 +123,10 @@ class ObstacleMemory:
         self.fresh = np.zeros(0, bool)  # hit by the latest scan
         self.personal = np.zeros(0, bool)  # last hit by a standing person's blob
         self.hit_t = np.zeros(0)  # time of the last hit
+        self.owner = np.zeros(0, np.int64)  # id of the track whose blob hit it last, or -1
+        self.born = np.zeros(0)  # time of the first hit
         self.tracks: list[Track] = []
+        self._next_id = 0
         self.assigned: list[tuple[Track, tuple[int, int]]] = []  # (track, its blob's beams)
         self.t = 0.0
         self.exclude: list[tuple[float, float, float]] = []  # (x, y, r): no people here
@@ -167,8 +183,15 @@ class ObstacleMemory:
             np.logical_and.at(personal, inv, self.personal)
             hit_t = np.full(uk.size, -np.inf)
             np.maximum.at(hit_t, inv, self.hit_t)
+            owner = np.full(uk.size, np.iinfo(np.int64).max)
+            np.minimum.at(owner, inv, np.where(self.owner < 0, -1, self.owner))
+            mixed = np.zeros(uk.size, np.int64)  # cells of two owners merged: nobody's
+            np.maximum.at(mixed, inv, self.owner)
+            owner[mixed != owner] = -1
+            born = np.full(uk.size, np.inf)
+            np.minimum.at(born, inv, self.born)
             self.keys, self.evidence, self.fresh = uk, ev, fresh
-            self.personal, self.hit_t = personal, hit_t
+            self.personal, self.hit_t, self.owner, self.born = personal, hit_t, owner, born
         B = np.zeros((4, 4))
         B[:2, :2] = B[2:, 2:] = R
         for tr in self.tracks:
@@ -198,14 +221,17 @@ class ObstacleMemory:
         gy = oy + rf * np.sin(ang + psi)
 
         blobs = self._blobs(r, finite, gx, gy, ox, oy)
-        moving_beams, standing_beams = self._track(blobs, r, ang, psi, ox, oy, t, dt, scan)
+        moving_beams, standing_beams, owners = self._track(blobs, r, ang, psi, ox, oy, t, dt,
+                                                           scan)
         mark = finite & ~moving_beams
         self._clear(r, ang, psi, ox, oy, scan, t)
-        self._mark(gx[mark], gy[mark], standing_beams[mark], t)
+        self._mark(gx[mark], gy[mark], standing_beams[mark], owners[mark], t)
+        self._gone()
         self._forget(x, y)
 
     # ---------------------------------------------------------------- static memory
-    def _mark(self, gx: np.ndarray, gy: np.ndarray, personal: np.ndarray, t: float) -> None:
+    def _mark(self, gx: np.ndarray, gy: np.ndarray, personal: np.ndarray,
+              owners: np.ndarray, t: float) -> None:
         p = self.params
         self.fresh[:] = False
         if gx.size == 0:
@@ -218,6 +244,11 @@ class ObstacleMemory:
         sy = np.bincount(inv, gy, uk.size)
         n = np.bincount(inv, None, uk.size)
         who = np.bincount(inv, personal.astype(float), uk.size) >= n  # all hits a person's
+        lo = np.full(uk.size, np.iinfo(np.int64).max)
+        np.minimum.at(lo, inv, owners)
+        hi = np.full(uk.size, -1, np.int64)
+        np.maximum.at(hi, inv, owners)
+        owner = np.where(lo == hi, hi, -1)  # one blob's hits only, or nobody's
         pos = np.searchsorted(self.keys, uk)
         pos_c = np.minimum(pos, max(self.keys.size - 1, 0))
         old = (self.keys.size > 0) & (self.keys[pos_c] == uk) if self.keys.size else \
@@ -230,6 +261,7 @@ class ObstacleMemory:
         self.fresh[i] = True
         self.personal[i] = who[old]
         self.hit_t[i] = t
+        self.owner[i] = owner[old]
         new = ~old
         if new.any():
             at = pos[new]
@@ -240,6 +272,8 @@ class ObstacleMemory:
             self.fresh = np.insert(self.fresh, at, True)
             self.personal = np.insert(self.personal, at, who[new])
             self.hit_t = np.insert(self.hit_t, at, t)
+            self.owner = np.insert(self.owner, at, owner[new])
+            self.born = np.insert(self.born, at, t)
 
     def _clear(self, r, ang, psi, ox, oy, scan: Scan, t: float) -> None:
         p = self.params
@@ -284,6 +318,26 @@ class ObstacleMemory:
                 self.count[keep]
             self.evidence, self.fresh = self.evidence[keep], self.fresh[keep]
             self.personal, self.hit_t = self.personal[keep], self.hit_t[keep]
+            self.owner, self.born = self.owner[keep], self.born[keep]
+
+    def _gone(self) -> None:
+        """Forget the cells made by the blobs of a track that this scan sees elsewhere:
+        farther than its radius + ``gone_after`` from them (module doc)."""
+        if self.keys.size == 0 or not self.assigned:
+            return
+        pts = None
+        for tr, _beams in self.assigned:
+            if tr.hits < self.params.confirm:
+                continue  # a tentative track may be a flicker of clutter, given a new blob
+            mine = self.owner == tr.id
+            if not mine.any():
+                continue
+            if pts is None:
+                pts = self.sums / self.count[:, None]
+            k = np.flatnonzero(mine)
+            d2 = (pts[k, 0] - tr.x[0]) ** 2 + (pts[k, 1] - tr.x[1]) ** 2
+            away = k[d2 > (tr.radius + self.params.gone_after) ** 2]
+            self.evidence[away] = 0
 
     # ---------------------------------------------------------------- people
     def _blobs(self, r, finite, gx, gy, ox, oy) -> list[tuple[np.ndarray, int, int]]:
@@ -337,9 +391,11 @@ class ObstacleMemory:
             out.append((np.array([cx, cy, radius, float(edge)]), ka, kb))
         return out
 
-    def _track(self, blobs, r, ang, psi, ox, oy, t, dt, scan: Scan) -> np.ndarray:
+    def _track(self, blobs, r, ang, psi, ox, oy, t, dt, scan: Scan
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Predict, associate, update, fade; the beams of moving blobs and those of the
-        standing blobs of confirmed tracks (two masks)."""
+        standing blobs of confirmed tracks (two masks), and each beam's track id (the
+        track its blob went to or started; -1: no blob's)."""
         p = self.params
         q = p.accel_sigma ** 2
         F = np.eye(4)
@@ -374,6 +430,7 @@ class ObstacleMemory:
         H[0, 0] = H[1, 1] = 1.0
         moving = np.zeros(r.size, bool)
         standing = np.zeros(r.size, bool)
+        owners = np.full(r.size, -1, np.int64)
         keep: list[Track] = []
         self.assigned = []
         for i, tr in enumerate(self.tracks):
@@ -387,6 +444,7 @@ class ObstacleMemory:
                 tr.hits += 1
                 tr.misses = 0
                 tr.seen = t
+                owners[a0:b0 + 1] = tr.id
                 if tr.hits >= p.confirm:
                     (moving if tr.speed > p.moving_speed else standing)[a0:b0 + 1] = True
                 keep.append(tr)
@@ -404,13 +462,29 @@ class ObstacleMemory:
             if t - tr.seen > p.fade_unseen:
                 continue
             keep.append(tr)
-        for j, (b, _a, _b) in enumerate(blobs):
+        for j, (b, a0, b0) in enumerate(blobs):
             if j in taken_b or b[3] > 0:  # a cluster cut by the fan's edge starts no track
                 continue
             P0 = np.diag([p.meas_sigma ** 2, p.meas_sigma ** 2, 1.0, 1.0])
-            keep.append(Track(np.array([b[0], b[1], 0.0, 0.0]), P0, float(b[2]), t, seen=t))
+            keep.append(Track(np.array([b[0], b[1], 0.0, 0.0]), P0, float(b[2]), t, seen=t,
+                              id=self._next_id))
+            owners[a0:b0 + 1] = self._next_id
+            self._claim(self._next_id, float(b[0]), float(b[1]), float(b[2]) + 0.1, t)
+            self._next_id += 1
         self.tracks = keep
-        return moving, standing
+        return moving, standing, owners
+
+    def _claim(self, tid: int, x: float, y: float, r: float, t: float) -> None:
+        """Give track ``tid``, new at (x, y), the cells within ``r`` of it that no blob made
+        and that were first hit within ``claim_window`` s (module doc)."""
+        if self.keys.size == 0:
+            return
+        cand = np.flatnonzero((self.owner < 0) & (self.born >= t - self.params.claim_window))
+        if cand.size == 0:
+            return
+        pts = self.sums[cand] / self.count[cand, None]
+        near = (pts[:, 0] - x) ** 2 + (pts[:, 1] - y) ** 2 <= r * r
+        self.owner[cand[near]] = tid
 
     def _seen_through(self, tr: Track, r, ang, psi, ox, oy, scan: Scan) -> bool:
         """Does the laser see past the place where ``tr`` is predicted?"""

@@ -25,11 +25,17 @@ and the goal, for at most ``max_expansions`` poses.
 
 **Only into what the laser sees.** The rooms the memory holds are the walls and people it
 saw; free space it never saw is not known to be free (a person standing beside the chair
-since the start, behind the laser's line, is in no memory). So along every arc the
-rectangle's front edge (its two corners and its middle) must stay inside what the current
-scan sees — nearer than the return of its beam — or inside the chair's footprint now: the
-rest of the body follows where the front edge went. Turns in place at the start are
-tested against the memory only, as the loop's own search turn is.
+since the start, behind the laser's line, is in no memory). So along every arc of the
+first ``commit`` m driven, the rectangle's front edge (its two corners and its middle)
+must stay inside what the current scan sees — nearer than the return of its beam — or
+inside the chair's footprint now: the rest of the body follows where the front edge
+went. Beyond that the plan may run into space not seen yet (behind the door wall, beyond
+a person): the laser sees it before the front edge gets there, and the loop tests the
+trajectory against the memory of every new scan and stops or replans, the known-free
+prefix and optimistic rest of planners in unknown space (Tordesillas et al., FASTER,
+2019). ``commit`` (1.5 m) is well over the stopping distance at the doorway's slow speed.
+Turns in place at the start are tested against the memory only, as the loop's own
+search turn is, and drive nothing towards ``commit``.
 
 **Into a trajectory.** h = axle + a (cos ψ, sin ψ) along the motions (paper eq. 1; the
 heading equation of :mod:`.footprint` gives back the same poses from h's path), taken
@@ -71,6 +77,7 @@ class LatticeParams:
     margin_box: float = 2.0
     max_expansions: int = 10000
     node_spacing: float = 0.2
+    commit: float = 1.5  # m driven whose front edge must lie in the view (module doc)
 
 
 def _arc(x: float, y: float, psi: float, kappa: float, length: float,
@@ -129,8 +136,9 @@ def search(pose: np.ndarray, door: np.ndarray, normal: np.ndarray, body: Body,
         lo, hi, p.cell, p.headings, rel, costs, spins, travel, p.speed, p.near,
         p.near_cost * np.maximum(lengths, p.sample), px, py, pm, q, float(t0),
         float(obstacles.t), float(obstacles.horizon), float(obstacles.growth),
-        p.max_expansions, float(view.x), float(view.y), float(view.psi), float(view.first),
-        float(view.step), np.ascontiguousarray(np.nan_to_num(view.ranges, nan=0.0)))
+        p.max_expansions, float(p.commit), float(view.x), float(view.y), float(view.psi),
+        float(view.first), float(view.step),
+        np.ascontiguousarray(np.nan_to_num(view.ranges, nan=0.0)))
     if goal < 0:
         return None
     chain = []
@@ -153,7 +161,7 @@ def search(pose: np.ndarray, door: np.ndarray, normal: np.ndarray, body: Body,
 @kernel
 def _astar(x0, y0, psi0, door, n, side, depth, lateral, rear, front, half, lo, hi, cell,
            headings, rel, costs, spins, travel, speed, near, near_cost, px, py, pm, q, t0, t_obs,
-           horizon, growth, max_expansions, vx, vy, vpsi, a0, da, ranges):
+           horizon, growth, max_expansions, commit, vx, vy, vpsi, a0, da, ranges):
     """The search of :func:`search` (module doc) on arrays: returns the goal node (−1:
     none), each node's parent and move, and the nodes' poses. A move m from node i takes
     place ``(travel so far + travel[m]) / speed`` s after ``t0`` (the people's
@@ -168,6 +176,7 @@ def _astar(x0, y0, psi0, door, n, side, depth, lateral, rear, front, half, lo, h
     parent = np.full(cap, -1, np.int64)
     move = np.full(cap, -1, np.int64)
     last = np.zeros(cap)
+    driven = np.zeros(cap)  # m the axle drove (arcs; turns in place drive none)
     xs[0], ys[0], ps[0], gs[0], ls[0] = x0, y0, psi0, 0.0, 0.0
     count = 1
     cx = np.array([-rear, -rear, front, front])
@@ -201,7 +210,7 @@ def _astar(x0, y0, psi0, door, n, side, depth, lateral, rear, front, half, lo, h
         for m in range(n_moves):
             if hit[m] == 1:
                 continue
-            if spins[m] == 0.0 and not _leads_into_view(
+            if spins[m] == 0.0 and driven[i] < commit and not _leads_into_view(
                     x, y, psi, rel[m], rear, front, half, x0, y0, psi0, vx, vy, vpsi, a0,
                     da, ranges):
                 continue
@@ -221,6 +230,7 @@ def _astar(x0, y0, psi0, door, n, side, depth, lateral, rear, front, half, lo, h
                 cost += near_cost[m] * (near - slack[m])
             xs[count], ys[count], ps[count], gs[count] = nx_, ny_, npsi, gs[i] + cost
             ls[count] = ls[i] + travel[m]
+            driven[count] = driven[i] + (travel[m] if spins[m] == 0.0 else 0.0)
             parent[count], move[count], last[count] = i, m, spins[m]
             heapq.heappush(heap, (gs[count] + _to_goal(nx_, ny_, door, n, depth + rear),
                                   count))

@@ -94,6 +94,25 @@ def _in_fan(axle: np.ndarray, p: np.ndarray) -> bool:
     return abs((b + math.pi) % (2 * math.pi) - math.pi) <= math.pi / 2
 
 
+def test_makes_room_to_turn_when_a_person_stops_in_front_of_its_search():
+    """The doorway is behind the chair's right; while it turns left looking for it, a
+    person walks up and stops 1.2 m ahead of the axle, within the reach of its front
+    corners plus the person margin, so that neither turn is free. It says so, backs
+    0.2 m into the space its laser looked at on the way round (a quarter turn ago, the
+    fan pointed there), turns, finds the doorway and crosses; the person, oblivious,
+    came to 0.18 m of it, and the chair never brings itself closer. Without the room
+    making (``SEARCH_SHIFT`` 0) the same run waits until its time runs out."""
+    d, psi = 1.2, 3.32
+    px, py = 2.5 + d * math.cos(psi), d * math.sin(psi)
+    person = Walker(np.array([[px, -2.0, 0.0], [px, -2.0, 3.0], [px, py, 5.0], [px, py, 1e3]]))
+    r = run(room(people=(person,)), (2.5, 0.0, math.pi / 2), time_limit=60.0)
+    assert r.crossed and r.result == "crossed"
+    assert any("making room to turn" in s for s in r.reason)
+    stopped = r.t.index(5.0)
+    assert min(r.person_gap[stopped:]) >= r.person_gap[stopped] - 1e-3
+    assert r.min_wall_gap >= 0.02
+
+
 @pytest.mark.slow
 def test_a_walker_crossing_ahead_never_meets_a_moving_chair():
     """People who walk across the room at 0.9–1.1 m/s on a line the chair is about to

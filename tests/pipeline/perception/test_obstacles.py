@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from wheelchair_twin.pipeline.perception.obstacles import ObstacleMemory
+from wheelchair_twin.pipeline.perception.obstacles import MemoryParams, ObstacleMemory
 from wheelchair_twin.twin.observation import Scan
 
 ANGLES = np.radians(np.arange(-90, 91))
@@ -159,3 +159,36 @@ def test_a_person_beside_the_chair_is_kept_out_of_the_fan():
         mem.update(Scan(0.1 * k, _cast(pose, WALLS, [person]), ANGLES), pose)
     pts = mem.points()
     assert (np.hypot(*(pts - [1.5, -0.45]).T) < 0.25).any()
+
+
+def _walker_from_behind(mem: ObstacleMemory) -> np.ndarray:
+    """The chair stands still; a person walks out from beside it, behind the fan's edge,
+    across its front at 1 m/s and on (y = 0.5, x from −1 to 4 m). Returns the memory's
+    points near where they came into the fan."""
+    pose = np.array([0.0, 0.0, 0.0])
+    for k in range(50):
+        t = 0.1 * k
+        mem.update(Scan(t, _cast(pose, WALLS, [(-1.0 + t, 0.5, 0.22)]), ANGLES), pose)
+    pts = mem.points()
+    return pts[(np.abs(pts[:, 0]) < 0.5) & (np.abs(pts[:, 1] - 0.5) < 0.3)]
+
+
+def test_a_walker_met_at_the_edge_of_the_fan_leaves_no_ghost():
+    """Where the person enters the fan their blob is cut by its edge: it starts no track
+    and marks cells like a wall, on the fan's edge, where no beam clears them. The track
+    started a scan later claims those cells, and they go once it is seen elsewhere: a
+    ghost there blocked a searching chair's turn (people sweep seed 20157)."""
+    ghost = _walker_from_behind(ObstacleMemory())
+    assert len(ghost) == 0
+    assert len(_walker_from_behind(ObstacleMemory(MemoryParams(claim_window=0.0)))) > 0
+
+
+def test_a_person_who_stands_keeps_their_cells():
+    """The same rule leaves a standing person's cells alone: the track that made them is
+    where they are."""
+    mem = ObstacleMemory()
+    pose = np.array([0.0, 0.0, 0.0])
+    for k in range(30):
+        mem.update(Scan(0.1 * k, _cast(pose, WALLS, [(1.5, 0.3, 0.22)]), ANGLES), pose)
+    pts = mem.points()
+    assert (np.hypot(*(pts - [1.35, 0.3]).T) < 0.15).sum() >= 3

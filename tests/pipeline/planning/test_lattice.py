@@ -162,3 +162,51 @@ def test_a_moving_chair_does_not_start_with_a_turn_in_place():
     moving = search(along, DOOR, NORMAL, BODY, obs, 0.0, spare=0.05, turn_first=False)
     assert moving is not None and _spins(moving) == 0
     assert first_conflict(moving, np.zeros(len(moving)), BODY, obs, spare=0.05).clear
+
+
+def test_only_the_first_metres_must_lie_in_what_the_laser_sees():
+    """The person of :func:`test_a_turn_aside_just_beyond_the_door` (1.6 m beyond the
+    door line, 0.4 m off its axis), now with the scan's view: from 2.5 m before the door
+    the laser sees the room beyond only through the doorway, so the turn aside, behind
+    the door wall, runs where it cannot see yet. Requiring the whole way to lie in view
+    (``commit`` inf) the search finds none; with the default ``commit`` only the first
+    metres must — the rest is seen as the chair drives on, and the loop tests the
+    trajectory against each new scan's memory — and it finds the way, every margin
+    kept, its front edge in the fan over the first metres driven."""
+    import dataclasses
+
+    from wheelchair_twin.pipeline.planning.lattice import LatticeParams, View, _leads_into_view
+
+    start = np.array([0.0, 0.5, math.pi / 2])
+    person = (0.4, 4.6)
+    obs = _obstacles([person])
+    laser = start[:2] + np.array([0.0, 0.62])
+    angles = np.radians(np.arange(-90, 91))
+    d = np.column_stack((np.cos(angles + math.pi / 2), np.sin(angles + math.pi / 2)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_wall = np.where(d[:, 1] > 1e-9, (3.0 - laser[1]) / d[:, 1], np.inf)
+        t_side = np.where(np.abs(d[:, 0]) > 1e-9, 2.5 / np.abs(d[:, 0]), np.inf)
+    x_hit = laser[0] + t_wall * d[:, 0]
+    ranges = np.where(np.abs(x_hit) < 0.45, np.inf, t_wall)  # through the doorway: open
+    ranges = np.minimum(ranges, t_side)
+    f = laser - np.array(person)
+    b = d @ f
+    disc = b * b - (f @ f - 0.25 ** 2)
+    hit = -b - np.sqrt(np.maximum(disc, 0.0))
+    ranges = np.where((disc >= 0) & (hit > 0), np.minimum(ranges, hit), ranges)
+    view = View(float(laser[0]), float(laser[1]), math.pi / 2, float(angles[0]),
+                float(angles[1] - angles[0]), ranges)
+    whole = dataclasses.replace(LatticeParams(), commit=math.inf)
+    assert search(start, DOOR, NORMAL, BODY, obs, 0.0, spare=0.05, params=whole,
+                  view=view) is None
+    poses = search(start, DOOR, NORMAL, BODY, obs, 0.0, spare=0.05, view=view)
+    assert poses is not None
+    assert first_conflict(poses, np.zeros(len(poses)), BODY, obs, spare=0.05).clear
+    assert poses[-1, 1] > 3.6 and poses[poses[:, 1] > 3.6][:, 0].min() < -0.1  # turned aside
+    travel = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(poses[:, :2], axis=0).T))))
+    first = poses[(travel > 1e-6) & (travel <= 1.0)]  # driven (turns in place: memory only)
+    assert len(first) > 10
+    rel = np.zeros((1, 3))
+    assert all(_leads_into_view(x, y, p, rel, BODY.rear, BODY.front, BODY.half, *start,
+                                view.x, view.y, view.psi, view.first, view.step, view.ranges)
+               for x, y, p in first)
