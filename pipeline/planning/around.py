@@ -25,7 +25,9 @@ until one passes:
    test decides.
 5. the chair's own motions (:mod:`.lattice`): a hybrid-A* search over its arcs and turns
    in place that keeps every margin, turned into nodes of h (after a search that found
-   nothing, the next one ``LATTICE_EVERY`` s later: it takes up to tens of ms).
+   nothing, the next one ``LATTICE_EVERY`` s later: it takes up to tens of ms). From
+   rest only its first 1.5 m driven need lie in what the laser sees, from a moving
+   start all of it (:mod:`.lattice`).
 
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
@@ -272,8 +274,12 @@ class SweptPlanner:
         door = np.asarray(door, float)
         n = np.asarray(normal, float) / math.hypot(*normal)
         moving = start is not None and float(np.hypot(*start.dh)) > 0.05
+        # a chair in motion keeps the whole way in view (``commit`` inf): replans from a
+        # moving start into motions that ran on where the laser had not looked swung
+        # the commanded speed by 0.5 m/s from one period to the next
+        params = replace(self.lattice, commit=math.inf) if moving else self.lattice
         poses = search(axle, door, n, self.body, obstacles, t0, self.clearance.spare,
-                       self.lattice, View.of(scan, axle), turn_first=not moving)
+                       params, View.of(scan, axle), turn_first=not moving)
         if poses is None or len(poses) < 2:
             self._lattice_at = t0
             self.attempts.append(Attempt("own motions", Path(np.zeros((0, 2)), 0, door.copy(),
