@@ -6,8 +6,9 @@ were inspected in their failures (two wall contacts of 60000–60499 are the reg
 test below). The sweep asserts on the seeds 70000–70499, run once with the code as it
 stands and not looked into before these assertions were written; since then its three
 runs that came within 2 cm of a wall (70242, 70342, 70461: a back-off at the start into a
-wall never seen, a start 5 mm from a wall) were looked into and mended, so it is no
-longer untouched. Feasibility (is there a
+wall never seen, a start 5 mm from a wall) were looked into and mended, and later its
+new comfort violations under the lattice's shorter view rule (which then applied from a
+moving start too: 70416, 70330, 70141), so it is no longer untouched. Feasibility (is there a
 footprint-clear way at all, from the scenario's truth) is
 :func:`pipeline.evaluation.feasible.clear_path_exists`.
 """
@@ -135,9 +136,9 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: 12 crossed runs break a comfort limit "
-                   "(jerk 5.0–7.9 m/s³, 3 of them also 1.7 m/s²: stops with the drives "
-                   "for a person stepping into the path)")
+@pytest.mark.xfail(strict=True, reason="not met yet: 15 crossed runs break a comfort limit "
+                   "(jerk 5.0–9.6 m/s³, 5 of them also 1.7–2.1 m/s²: stops with the "
+                   "drives for a person stepping into the path)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
     them (acceleration, jerk, clearance, speed near the doorway)."""
@@ -148,8 +149,8 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 344 of the 481 runs "
-                   "in which a footprint-clear way exists (71.5 %, target 98 %); see the "
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 358 of the 481 runs "
+                   "in which a footprint-clear way exists (74.4 %, target 98 %); see the "
                    "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
     v = judge("default", sweep, GAINS.criteria)
