@@ -325,19 +325,18 @@ class ObstacleMemory:
         farther than its radius + ``gone_after`` from them (module doc)."""
         if self.keys.size == 0 or not self.assigned:
             return
-        pts = None
+        owned = np.flatnonzero(self.owner >= 0)  # few: the cells of people's blobs
+        if owned.size == 0:
+            return
+        pts = self.sums[owned] / self.count[owned, None]
         for tr, _beams in self.assigned:
             if tr.hits < self.params.confirm:
                 continue  # a tentative track may be a flicker of clutter, given a new blob
-            mine = self.owner == tr.id
+            mine = self.owner[owned] == tr.id
             if not mine.any():
                 continue
-            if pts is None:
-                pts = self.sums / self.count[:, None]
-            k = np.flatnonzero(mine)
-            d2 = (pts[k, 0] - tr.x[0]) ** 2 + (pts[k, 1] - tr.x[1]) ** 2
-            away = k[d2 > (tr.radius + self.params.gone_after) ** 2]
-            self.evidence[away] = 0
+            d2 = (pts[mine, 0] - tr.x[0]) ** 2 + (pts[mine, 1] - tr.x[1]) ** 2
+            self.evidence[owned[mine][d2 > (tr.radius + self.params.gone_after) ** 2]] = 0
 
     # ---------------------------------------------------------------- people
     def _blobs(self, r, finite, gx, gy, ox, oy) -> list[tuple[np.ndarray, int, int]]:
