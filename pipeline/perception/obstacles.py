@@ -44,10 +44,15 @@ constant-velocity Kalman filter (state x, y, vx, vy; white acceleration of densi
 ``accel_sigma``²); blobs are given to the predicted tracks by
 global nearest neighbour within ``gate``; a blob no track takes starts a tentative track,
 confirmed after ``confirm`` hits (a cluster cut by the edge of the fan starts none: the
-end of a wall seen sideways looks like one). A track no blob takes is *contradicted* if the laser
-sees through the place it predicts (then it is dropped after ``miss_limit`` such scans)
-and *unseen* otherwise (behind the fan or occluded): it coasts with its velocity decaying
-(time constant ``coast_tau``) and fades after ``fade_unseen`` s. The returns of a blob
+end of a wall seen sideways looks like one). Such a cluster may update a track (a person
+half in view), unless half its points or more fall on cells of the static world — no
+blob's, ``occupied``, first hit more than ``static_age`` s ago: without that, the track
+of a walker who left the fan by the end of a wall took the wall for its person and stood
+there for good, behind the wall, where no beam could see through it. A track no blob
+takes is *contradicted* if the laser sees through the place it predicts (then it is
+dropped after ``miss_limit`` such scans) and *unseen* otherwise (behind the fan or
+occluded): it coasts with its velocity decaying (time constant ``coast_tau``) and fades
+after ``fade_unseen`` s. The returns of a blob
 whose track moves faster than ``moving_speed`` are not marked in the static memory: the
 track, predicted along its velocity, stands for them.
 
@@ -89,6 +94,7 @@ class MemoryParams:
     person_cell_fade: float = 4.0  # s a person's cell hidden inside the fan is kept
     gone_after: float = 0.25  # m beyond its radius a track is seen from the cells it made
     claim_window: float = 0.5  # s: a new track claims the anonymous cells this new
+    static_age: float = 1.0  # s: an edge blob on cells no blob made, this old, is a wall
 
 
 @dataclass
@@ -382,6 +388,8 @@ class ObstacleMemory:
                     continue
             if any((cx - ex) ** 2 + (cy - ey) ** 2 < er * er for ex, ey, er in self.exclude):
                 continue
+            if edge and self._static_share(gx[idx], gy[idx]) >= 0.5:
+                continue  # the end of a wall long remembered, cut by the fan (module doc)
             radius = min(max(0.5 * extent, 0.15), 0.4)
             d = math.hypot(cx - ox, cy - oy)
             if d > 1e-6:
@@ -389,6 +397,20 @@ class ObstacleMemory:
                 cy += 0.6 * radius * (cy - oy) / d
             out.append((np.array([cx, cy, radius, float(edge)]), ka, kb))
         return out
+
+    def _static_share(self, gx: np.ndarray, gy: np.ndarray) -> float:
+        """The share of the points (gx, gy) that fall in cells of the static world: no
+        blob's (owner −1), ``occupied``, first hit more than ``static_age`` s ago."""
+        p = self.params
+        if self.keys.size == 0 or gx.size == 0:
+            return 0.0
+        keys = (np.floor(gx / p.cell).astype(np.int64) << 32) + \
+            (np.floor(gy / p.cell).astype(np.int64) & 0xFFFFFFFF)
+        pos = np.minimum(np.searchsorted(self.keys, keys), self.keys.size - 1)
+        i = pos[self.keys[pos] == keys]
+        static = (self.owner[i] < 0) & (self.evidence[i] >= p.occupied) & \
+            (self.born[i] <= self.t - p.static_age)
+        return float(np.count_nonzero(static)) / gx.size
 
     def _track(self, blobs, r, ang, psi, ox, oy, t, dt, scan: Scan
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

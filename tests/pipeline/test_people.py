@@ -136,8 +136,8 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: 15 crossed runs break a comfort limit "
-                   "(jerk 5.0–9.6 m/s³, 5 of them also 1.7–2.1 m/s²: stops with the "
+@pytest.mark.xfail(strict=True, reason="not met yet: 16 crossed runs break a comfort limit "
+                   "(jerk 5.0–9.6 m/s³, 6 of them also 1.6–2.1 m/s²: stops with the "
                    "drives for a person stepping into the path)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
@@ -149,8 +149,8 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 358 of the 481 runs "
-                   "in which a footprint-clear way exists (74.4 %, target 98 %); see the "
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 364 of the 481 runs "
+                   "in which a footprint-clear way exists (75.7 %, target 98 %); see the "
                    "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
     v = judge("default", sweep, GAINS.criteria)

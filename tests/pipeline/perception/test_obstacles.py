@@ -192,3 +192,33 @@ def test_a_person_who_stands_keeps_their_cells():
         mem.update(Scan(0.1 * k, _cast(pose, WALLS, [(1.5, 0.3, 0.22)]), ANGLES), pose)
     pts = mem.points()
     assert (np.hypot(*(pts - [1.35, 0.3]).T) < 0.15).sum() >= 3
+
+
+def _walker_past_a_pole(mem: ObstacleMemory) -> ObstacleMemory:
+    """The chair stands still. A pole stands on the left edge of the fan (only beams
+    84°–90° meet it), since the start; a person walks across the front at 1 m/s (y = 1.3,
+    x from 3 to −2) and out of the fan beside the pole, and keeps walking."""
+    pose = np.array([0.0, 0.0, 0.0])
+    pole = (0.05, 1.6, 0.15)
+    for k in range(150):
+        t = 0.1 * k
+        mem.update(Scan(t, _cast(pose, WALLS[:0], [pole, (3.0 - t, 1.3, 0.22)]), ANGLES),
+                   pose)
+        if k == 25:  # the walker is in full view: tracked
+            assert any(math.hypot(p[0] - 0.5, p[1] - 1.3) < 0.3 for p in mem.people())
+    return mem
+
+
+def test_a_track_that_leaves_the_fan_does_not_take_a_pole_for_its_person():
+    """A blob cut by the fan's edge starts no track, but it may update one: a person half
+    in view. The pole's blob lies on cells the memory has held, no blob's, for more than
+    ``static_age``: it is the static world, and updates no track. Without the rule the
+    walker's coasting track took the pole's blob and stood there for good — a person
+    nobody could see through, behind the door wall's end in people sweep seed 20035,
+    which closed its doorway for 30 s."""
+    mem = _walker_past_a_pole(ObstacleMemory())
+    assert not any(math.hypot(p[0] - 0.05, p[1] - 1.6) < 0.5 for p in mem.people())
+    pts = mem.points()  # the pole itself stays in the static memory
+    assert (np.hypot(*(pts - [0.05, 1.6]).T) < 0.2).sum() >= 2
+    old = _walker_past_a_pole(ObstacleMemory(MemoryParams(static_age=math.inf)))
+    assert any(math.hypot(p[0] - 0.05, p[1] - 1.6) < 0.5 for p in old.people())
