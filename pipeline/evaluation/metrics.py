@@ -33,6 +33,10 @@ class Sample:
     h_d: np.ndarray | None = None  # desired h (global frame)
     mode: int = 0
     person: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    # the world pose of est_axle's global frame: the true axle pose when the SLAM that
+    # gave it started (a doorway left unconfirmed drops the SLAM; the next detection
+    # starts another, in the chair's frame then)
+    slam_frame: np.ndarray | None = None
 
 
 @dataclass
@@ -140,9 +144,12 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
             estimate: tuple[np.ndarray, float] | None = None, person_radii=()) -> Metrics:
     """Judge a run. ``door`` is the true doorway it is judged against (:func:`judged_door`;
     metrics only), ``chair`` the :class:`twin.sim.ChairGeometry`, ``frame`` the true axle
-    pose at door detection, ``estimate`` the pipeline's doorway (midpoint in its global
-    frame, width) that ``frame`` places in the world for the report, ``person_radii`` the
-    radii of the scenario's people."""
+    pose at the latest SLAM start (the frame of a sample without its own
+    ``slam_frame``), ``estimate`` the pipeline's doorway (midpoint in its global frame,
+    width) that ``frame`` places in the world for the report, ``person_radii`` the
+    radii of the scenario's people. Each sample's SLAM error is taken in that sample's
+    own SLAM frame: a pipeline that drops its SLAM (a doorway left unconfirmed) starts
+    the next in another frame."""
     t = np.array([s.t for s in samples])
     contacts = sorted({c for s in samples for c in s.contacts})
     clearance = min((s.clearance for s in samples), default=math.inf)
@@ -174,20 +181,20 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
              for s in samples if s.h_d is not None and s.est_axle is not None]
     err_at_door = head_at_door = math.nan
     nees_values = []
-    if frame is not None:
-        for s in samples:
-            if s.est_axle is None:
-                continue
-            # the error in the SLAM frame: its length, its heading and its NEES are those
-            # of the world frame (a rotation of e and P changes none of them)
-            e = pose_error(frame, s.axle, s.est_axle)
-            cov = s.est_cov
-            if cov is not None and np.all(np.isfinite(cov)) and np.linalg.det(cov) > 0:
-                nees_values.append(nees(e, cov))
-            if door is not None and math.isnan(err_at_door):
-                if (s.h - door.jambs[0]) @ door.normal >= 0.0:
-                    err_at_door = float(np.hypot(*e[:2]))
-                    head_at_door = math.degrees(abs(e[2]))
+    for s in samples:
+        at = s.slam_frame if s.slam_frame is not None else frame
+        if s.est_axle is None or at is None:
+            continue
+        # the error in the sample's own SLAM frame: its length, its heading and its NEES
+        # are those of the world frame (a rotation of e and P changes none of them)
+        e = pose_error(at, s.axle, s.est_axle)
+        cov = s.est_cov
+        if cov is not None and np.all(np.isfinite(cov)) and np.linalg.det(cov) > 0:
+            nees_values.append(nees(e, cov))
+        if door is not None and math.isnan(err_at_door):
+            if (s.h - door.jambs[0]) @ door.normal >= 0.0:
+                err_at_door = float(np.hypot(*e[:2]))
+                head_at_door = math.degrees(abs(e[2]))
     near_people = [g for _, g in closest_approaches(samples, chair, person_radii)]
     return Metrics(
         crossed=crossed and not contacts, collision=bool(contacts),

@@ -31,7 +31,7 @@ class RunResult:
     samples: list[Sample]
     snapshots: list[Snapshot | None]  # None for a policy without snapshot()
     pipeline: DoorCrossing | None  # the paper's pipeline (None for another policy)
-    frame: np.ndarray | None  # true axle pose at door detection (the SLAM frame)
+    frame: np.ndarray | None  # true axle pose at the last SLAM start (its frame)
     scenario: object
     walls: list[np.ndarray]  # true obstacle outlines (world) at the laser's height
     policy: object = None  # the policy that drove
@@ -58,7 +58,8 @@ class Episode:
         self.log = log
         self.samples: list[Sample] = []
         self.snapshots: list[Snapshot | None] = []
-        self.frame: np.ndarray | None = None
+        self.frame: np.ndarray | None = None  # the current SLAM's frame in the world
+        self._started = False
 
     @property
     def info(self) -> ScenarioInfo:
@@ -70,7 +71,7 @@ class Episode:
         ``seed``: new noise streams (default: the twin's seed again)."""
         tw = self.twin
         obs = tw.reset(seed)
-        self.samples, self.snapshots, self.frame = [], [], None
+        self.samples, self.snapshots, self.frame, self._started = [], [], None, False
         if policy is not None:
             policy.reset(self.info)
         if self.log is not None and hasattr(self.log, "start"):
@@ -96,11 +97,16 @@ class Episode:
                policy: Policy | None = None) -> Sample:
         """Keep the period that starts at ``obs``: the truth now, the command chosen."""
         truth = self.twin.truth()
-        if self.frame is None and getattr(policy, "started", False):
+        started = bool(getattr(policy, "started", False))
+        if started and not self._started:
+            # a SLAM starts (again: one whose doorway went unconfirmed was dropped) in the
+            # chair's frame now
             self.frame = truth.axle.copy()
+        self._started = started
         snapshot = getattr(policy, "snapshot", None)
         snap = snapshot(obs.t) if snapshot is not None else None
-        sample = self._sample(truth, u_ref, w_ref, getattr(policy, "phase", "run"), snap)
+        sample = self._sample(truth, u_ref, w_ref, getattr(policy, "phase", "run"), snap,
+                              self.frame if started else None)
         self.samples.append(sample)
         self.snapshots.append(snap)
         if self.log is not None:
@@ -115,12 +121,13 @@ class Episode:
         return sample
 
     @staticmethod
-    def _sample(truth, u_ref: float, w_ref: float, phase: str, snap) -> Sample:
+    def _sample(truth, u_ref: float, w_ref: float, phase: str, snap,
+                frame: np.ndarray | None = None) -> Sample:
         pose, pose_cov, h_d, mode = (snap.pose, snap.pose_cov, snap.h_d, snap.mode) \
             if snap is not None else (None, None, None, 0)
         return Sample(truth.t, truth.axle, truth.h, truth.u, truth.w, truth.contacts,
                       truth.clearance, phase, u_ref, w_ref, pose, pose_cov, h_d, mode,
-                      truth.person)
+                      truth.person, None if pose is None else frame)
 
     def probe(self) -> Sample:
         """A sample of the truth now, not recorded (e.g. to end an episode on it)."""

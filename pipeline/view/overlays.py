@@ -261,13 +261,17 @@ def triad(scale: float = 0.4):
 
 
 class Framing:
-    """The SLAM frame in the world, fixed at the first step with a detected doorway."""
+    """The SLAM frame in the world: the true axle pose at the step the SLAM started — again
+    at each start, since a doorway left unconfirmed drops the SLAM and the next detection
+    starts another in the chair's frame then."""
 
     frame: np.ndarray | None = None
+    started: bool = False
 
     def update(self, pipe, sample) -> np.ndarray | None:
-        if self.frame is None and pipe.started:
+        if pipe.started and not self.started:
             self.frame = np.asarray(sample.axle, float).copy()
+        self.started = bool(pipe.started)
         return self.frame
 
 

@@ -11,8 +11,9 @@ closest approach to them with the person where they stood at that instant (with 
 clearance). Beside it, the time series a control paper prints: the tracking error
 ‖h_d − ĥ‖, the speed u, the switching mode Con, V_eT = e_Tᵀ P e_T and θ̂1…θ̂6 (each over
 its initial value). The SLAM's global frame is placed in the world with the true pose at
-the instant the door was first detected (as the frames are defined, paper §II-D);
-nothing here feeds back into the run.
+the instant the door was detected (as the frames are defined, paper §II-D; each estimate
+in the frame of its own SLAM, since a doorway left unconfirmed drops the SLAM and the next
+detection starts another); nothing here feeds back into the run.
 """
 
 from __future__ import annotations
@@ -53,8 +54,9 @@ def plot_run(result, path: str | Path) -> Path:
     frame = result.frame
     pipe = result.pipeline
     if frame is not None:
-        est = points_to_parent(frame, [s.est_axle[:2] for s in result.samples
-                                if s.est_axle is not None])
+        est = np.array([points_to_parent(s.slam_frame if s.slam_frame is not None else frame,
+                                         [s.est_axle[:2]])[0]
+                        for s in result.samples if s.est_axle is not None]).reshape(-1, 2)
         if len(est):
             ax.plot(est[:, 0], est[:, 1], "--", color="tab:red", lw=1.5,
                     label="estimated path", zorder=5)
