@@ -1,6 +1,7 @@
 """Consistency metrics for SLAM: pose error against ground truth and NEES (paper §II-D).
 
-The SLAM frame is the chair's (axle-centre) pose at the first door detection, so ground
+The SLAM frame is the chair's (axle-centre) pose at the door detection that started the
+SLAM (the first, or the next after a doorway left unconfirmed dropped it), so ground
 truth is aligned at that instant: given the true pose ``T0`` then, a SLAM pose ``p``
 corresponds to the world pose ``T0 ⊕ p``, and a true world pose ``q`` to the SLAM-frame
 pose ``T0⁻¹ ⊕ q`` (:mod:`wheelchair_twin.pipeline.geometry`). NEES ``ε = eᵀ P⁻¹ e`` of the

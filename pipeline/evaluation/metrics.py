@@ -220,7 +220,7 @@ def compute(samples: list[Sample], door, chair, *, result: str, theta_hat: np.nd
 
 def _in_world(frame: np.ndarray, point: np.ndarray) -> list[float]:
     """A point of the SLAM's global frame in the world (the frame: the true axle pose at
-    the first detection)."""
+    the detection that started the SLAM running at the end)."""
     x, y, psi = (float(v) for v in frame)
     px, py = (float(v) for v in point)
     c, s = math.cos(psi), math.sin(psi)

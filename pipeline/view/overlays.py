@@ -2,7 +2,9 @@
 arrays per step (laser hits, features, the SLAM map and its ellipses, paths, the plan).
 
 The SLAM's global frame is placed in the world at the true axle pose of the instant the
-doorway was first detected (its definition, paper §II-D), as the plots do.
+doorway was detected (its definition, paper §II-D), as the plots do: the detection that
+started the SLAM running (a doorway left unconfirmed drops the SLAM, and the next one
+starts another).
 """
 
 from __future__ import annotations
