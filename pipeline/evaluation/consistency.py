@@ -17,6 +17,24 @@ import numpy as np
 from wheelchair_twin.pipeline.geometry import compose, inverse, wrap
 
 
+class SlamFrame:
+    """The running SLAM's frame in the world (module doc): the true axle pose at the step
+    the SLAM started, taken again at each start — a pipeline whose doorway goes
+    unconfirmed drops its SLAM, and the next detection starts another in the chair's
+    frame then. ``frame`` is None before the first start. For the runner and the views."""
+
+    def __init__(self) -> None:
+        self.frame: np.ndarray | None = None
+        self.started = False
+
+    def update(self, started: bool, true_axle) -> np.ndarray | None:
+        """Feed one step (does a SLAM run now? the true axle pose); the frame."""
+        if started and not self.started:
+            self.frame = np.asarray(true_axle, float).copy()
+        self.started = bool(started)
+        return self.frame
+
+
 def to_world(T0: np.ndarray, slam_pose: np.ndarray) -> np.ndarray:
     """A SLAM-frame pose in the world, given the true pose ``T0`` at door detection."""
     return compose(T0, slam_pose)

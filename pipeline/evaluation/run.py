@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wheelchair_twin.pipeline.evaluation.consistency import SlamFrame
 from wheelchair_twin.pipeline.evaluation.metrics import Metrics, Sample, compute, judged_door
 from wheelchair_twin.pipeline.loop import DT, DoorCrossing, LoopConfig, Snapshot
 from wheelchair_twin.pipeline.policy import DoorCrossingPolicy, Policy, ScenarioInfo
@@ -58,8 +59,12 @@ class Episode:
         self.log = log
         self.samples: list[Sample] = []
         self.snapshots: list[Snapshot | None] = []
-        self.frame: np.ndarray | None = None  # the current SLAM's frame in the world
-        self._started = False
+        self._slam = SlamFrame()
+
+    @property
+    def frame(self) -> np.ndarray | None:
+        """The running SLAM's frame in the world (the true axle pose at its start)."""
+        return self._slam.frame
 
     @property
     def info(self) -> ScenarioInfo:
@@ -71,7 +76,7 @@ class Episode:
         ``seed``: new noise streams (default: the twin's seed again)."""
         tw = self.twin
         obs = tw.reset(seed)
-        self.samples, self.snapshots, self.frame, self._started = [], [], None, False
+        self.samples, self.snapshots, self._slam = [], [], SlamFrame()
         if policy is not None:
             policy.reset(self.info)
         if self.log is not None and hasattr(self.log, "start"):
@@ -98,11 +103,7 @@ class Episode:
         """Keep the period that starts at ``obs``: the truth now, the command chosen."""
         truth = self.twin.truth()
         started = bool(getattr(policy, "started", False))
-        if started and not self._started:
-            # a SLAM starts (again: one whose doorway went unconfirmed was dropped) in the
-            # chair's frame now
-            self.frame = truth.axle.copy()
-        self._started = started
+        self._slam.update(started, truth.axle)
         snapshot = getattr(policy, "snapshot", None)
         snap = snapshot(obs.t) if snapshot is not None else None
         sample = self._sample(truth, u_ref, w_ref, getattr(policy, "phase", "run"), snap,

@@ -69,6 +69,12 @@ import numpy as np
 from wheelchair_twin.twin.observation import Scan
 
 
+def _cell_keys(x: np.ndarray, y: np.ndarray, cell: float) -> np.ndarray:
+    """The sparse grid's key of the cell of each point (x, y): column << 32 + row."""
+    return (np.floor(x / cell).astype(np.int64) << 32) + \
+        (np.floor(y / cell).astype(np.int64) & 0xFFFFFFFF)
+
+
 @dataclass(frozen=True)
 class MemoryParams:
     """Parameters of :class:`ObstacleMemory` (SI units; module doc)."""
@@ -173,9 +179,7 @@ class ObstacleMemory:
         if self.keys.size:
             n = self.count[:, None]
             means = (self.sums / n) @ R.T + off
-            ix = np.floor(means[:, 0] / self.params.cell).astype(np.int64)
-            iy = np.floor(means[:, 1] / self.params.cell).astype(np.int64)
-            keys = (ix << 32) + (iy & 0xFFFFFFFF)
+            keys = _cell_keys(means[:, 0], means[:, 1], self.params.cell)
             uk, inv = np.unique(keys, return_inverse=True)
             sums = means * n
             self.sums = np.column_stack((np.bincount(inv, sums[:, 0], uk.size),
@@ -242,9 +246,7 @@ class ObstacleMemory:
         self.fresh[:] = False
         if gx.size == 0:
             return
-        ix = np.floor(gx / p.cell).astype(np.int64)
-        iy = np.floor(gy / p.cell).astype(np.int64)
-        keys = (ix << 32) + (iy & 0xFFFFFFFF)
+        keys = _cell_keys(gx, gy, p.cell)
         uk, inv = np.unique(keys, return_inverse=True)
         sx = np.bincount(inv, gx, uk.size)
         sy = np.bincount(inv, gy, uk.size)
@@ -404,8 +406,7 @@ class ObstacleMemory:
         p = self.params
         if self.keys.size == 0 or gx.size == 0:
             return 0.0
-        keys = (np.floor(gx / p.cell).astype(np.int64) << 32) + \
-            (np.floor(gy / p.cell).astype(np.int64) & 0xFFFFFFFF)
+        keys = _cell_keys(gx, gy, p.cell)
         pos = np.minimum(np.searchsorted(self.keys, keys), self.keys.size - 1)
         i = pos[self.keys[pos] == keys]
         static = (self.owner[i] < 0) & (self.evidence[i] >= p.occupied) & \

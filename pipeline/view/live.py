@@ -9,12 +9,12 @@ import time
 
 import numpy as np
 
+from wheelchair_twin.pipeline.evaluation.consistency import SlamFrame
 from wheelchair_twin.pipeline.view.camera import setup_camera
 from wheelchair_twin.pipeline.view.overlays import (
     OVERLAY_Z,
     SPEC,
     SPECS,
-    Framing,
     capture,
     overlay_object,
     overlay_vertices,
@@ -37,7 +37,7 @@ class LiveView:
         self.vis = vis
         self.realtime = realtime
         self.scene = None
-        self._framing = Framing()
+        self._framing = SlamFrame()
         self._true: list[np.ndarray] = []
         self._est: list[np.ndarray] = []
         self._clock: tuple[float, float] | None = None
@@ -55,7 +55,7 @@ class LiveView:
     def __call__(self, twin, pipe, sample) -> None:
         if self.scene is None:
             self.start(twin)
-        frame = self._framing.update(pipe, sample)
+        frame = self._framing.update(pipe.started, sample.axle)
         st = capture(twin, pipe, sample, self.scene, frame)
         vis = self.vis
         self.scene.update(vis, twin.data)

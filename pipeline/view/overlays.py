@@ -262,21 +262,6 @@ def triad(scale: float = 0.4):
     return mg.triad(scale)
 
 
-class Framing:
-    """The SLAM frame in the world: the true axle pose at the step the SLAM started — again
-    at each start, since a doorway left unconfirmed drops the SLAM and the next detection
-    starts another in the chair's frame then."""
-
-    frame: np.ndarray | None = None
-    started: bool = False
-
-    def update(self, pipe, sample) -> np.ndarray | None:
-        if pipe.started and not self.started:
-            self.frame = np.asarray(sample.axle, float).copy()
-        self.started = bool(pipe.started)
-        return self.frame
-
-
 def pose_world(raw: dict, frame: np.ndarray) -> np.ndarray:
     """The SLAM's pose estimate (x, y, ψ) in the world."""
     return compose(frame, raw["pose"])

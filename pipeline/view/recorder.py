@@ -25,13 +25,13 @@ with warnings.catch_warnings():  # meshcat imports zmq.eventloop.ioloop (depreca
 
 
 
+from wheelchair_twin.pipeline.evaluation.consistency import SlamFrame
 from wheelchair_twin.pipeline.view.camera import setup_camera
 from wheelchair_twin.pipeline.view.overlays import (
     OVERLAY_Z,
     SLAM_KEYS,
     SPEC,
     SPECS,
-    Framing,
     StepState,
     capture,
     overlay_object,
@@ -219,7 +219,7 @@ class Recorder:
     scene: object | None = None
     twin: object | None = None
     t_end: float = 0.0
-    _framing: Framing = field(default_factory=Framing)
+    _framing: SlamFrame = field(default_factory=SlamFrame)
 
     def __call__(self, twin, pipe, sample) -> None:
         if self.scene is None:
@@ -227,7 +227,7 @@ class Recorder:
 
             self.scene = MeshcatScene(twin.model)
             self.twin = twin
-        frame = self._framing.update(pipe, sample)
+        frame = self._framing.update(pipe.started, sample.axle)
         self.steps.append(capture(twin, pipe, sample, self.scene, frame))
 
     @property
