@@ -71,6 +71,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from wheelchair_twin.pipeline.braking import braking_decel, stop_profile
 from wheelchair_twin.pipeline.control import AdaptiveController, Gains, J_matrix, Reference
 from wheelchair_twin.pipeline.geometry import wrap
 from wheelchair_twin.pipeline.perception.door_confirmation import ConfirmParams, DoorConfirmation
@@ -147,7 +148,9 @@ class LoopConfig:
     check_ahead: float = 8.0  # s of the current trajectory tested every period
     stop_decel: float = 0.6  # m/s² of commanded speed while stopping for a blocked door
     emergency_decel: float = 2.5  # m/s² of the stop when no gentler one keeps the margins
-    emergency_jerk: float = 5.0  # m/s³: that stop's deceleration grows at most this fast
+    # m/s³: that stop's deceleration changes at most this fast; 30 % under the comfort
+    # limit (5) for what the chair does not follow of it (pipeline.braking)
+    emergency_jerk: float = 3.5
     backoff_after: float = 3.0  # s blocked before the chair backs off to make room
     backoff_distance: float = 0.4  # m it backs off (once per blockage)
     start_room_behind: float = 0.0  # m behind the chair taken as clear before it drove
@@ -228,6 +231,9 @@ class DoorCrossing:
         self._measured = (0.0, 0.0)  # (u, ω) of the encoders, this period
         self._slowing = 0.0  # m/s² by which u fell over the last period
         self._emergency = False  # braking with the drives (_brake), to rest once begun
+        self._brake_decel = 0.0  # m/s², that stop's deceleration aimed at last period
+        self._brake_gain = 1.0  # the chair's deceleration over the model's, that stop
+        self._brake_jerk = cfg.emergency_jerk  # m/s³, that stop's limit (_gentlest_jerk)
         self._door_normal: np.ndarray | None = None
         self._door_radius = cfg.clearance.jamb_radius
         self._door_width = 0.9  # m, from the latest doorway detection
@@ -334,7 +340,9 @@ class DoorCrossing:
             return self._wait(t, "backing off", scan)
         # at rest there is nothing to brake: planning (which may move away) takes over
         moving = abs(enc.u) >= 0.03 or abs(enc.w) >= 0.05
-        obstacle = moving and self._path_obstructed(enc.u, enc.w)
+        # a stop with the drives, once begun, runs to rest (_brake): the look-ahead of a
+        # chair braking hard clears before it stops, and easing out from there is a jerk
+        obstacle = moving and (self._emergency or self._path_obstructed(enc.u, enc.w))
         need_plan = self.path is None or self.path.blocked or self.path.trajectory is None
         if not need_plan and dist > cfg.stop_replanning_within and to_door < 0:
             need_plan = self.path.reached_first_node(pose_h[:2], cfg.replan_tol)
@@ -684,14 +692,21 @@ class DoorCrossing:
         swept footprint to rest, every margin grown by ``clearance.spare`` (the chair
         does not follow a braking command exactly; without it two gentle stops ended
         against a wall); the first that passes is taken. If none does, the margins are
-        lost and what is left is to touch nothing: a zero command (the chair coasts down,
-        :meth:`_coast_speeds`) if that keeps the footprint off every obstacle and person,
-        else braking with the drives (:meth:`_model_stop`) to rest — once begun, the stop
-        runs to its end — its deceleration a changing by at most ``emergency_jerk``·DT a
-        period from what the encoders measured, up to ``emergency_decel``, and at most
-        √(2 J |u|) (J = ``emergency_jerk``) so that it falls back to 0 at that rate as the
-        speed does: the comfort limit of the jerk bounds the start and the end of the
-        stop alike.
+        lost: the chair brakes with the drives (:meth:`_model_stop`) to rest — once begun,
+        the stop runs to its end, the look-ahead clear or not — along a jerk-limited
+        profile (:func:`pipeline.braking.braking_decel`): its deceleration grows by
+        ``emergency_jerk``·DT a period from what the encoders measured when it began, up
+        to ``emergency_decel``, and falls back to 0 at that rate as the speed does, so
+        that the comfort limit of the jerk bounds the start and the end of the stop
+        alike — unless only a harder stop has the chair at rest before it would touch a
+        wall or a person (:meth:`_gentlest_jerk`). The model with θ̂ is not the chair:
+        the aim given to the model is divided by the ratio of the deceleration the
+        encoders measured over the last period to the one aimed at (averaged with the
+        ratio before; chairs braked 15–27 % harder than θ̂ said in the sweeps' stops,
+        and the profile's jerk with them). That stop
+        is as short as letting the chair coast down with a zero command (0.28 m from
+        0.7 m/s, the drives' lag aside), and coasting starts at its full deceleration, a
+        jerk above the comfort limit.
         An instant stop from 0.7 m/s is a jerk above the comfort limit at the control
         period; most stops need not be one. Returns the command (and notes what it
         expects the chair to do, :meth:`_command`)."""
@@ -704,32 +719,51 @@ class DoorCrossing:
                 if self._stop_keeps_margins(decel):
                     u = math.copysign(max(0.0, abs(u0) - decel * DT), u0)
                     return self._command(u, w0 * u / u0)
-            known = self._known
-            touch = replace(known, margins=np.zeros(len(known.margins)), person_margin=0.0)
-            if self._speeds_keep_margins(self._coast_speeds(u0), touch, spare=0.0):
-                return self._command(0.0, 0.0)
-        # brake with the drives, to rest: the deceleration a grows and falls by at most
-        # J·DT a period, and a ≤ √(2 J |u|), so that it can fall to 0 as u does
-        self._emergency = True
+            self._emergency = True
+            # from the deceleration measured now, or from 0 if the chair was speeding up
+            # (a stop the margins call for does not spend periods easing off a speed-up)
+            self._brake_decel = max(0.0, self._slowing * math.copysign(1.0, u0))
+            self._brake_gain = 1.0
+            self._brake_jerk = self._gentlest_jerk(u0, self._brake_decel)
+        elif self._brake_decel >= 0.2:
+            # the chair's deceleration over the last period against the one aimed at: θ̂
+            # is not the chair (an occupant heavier or lighter than θ̂ says), and the
+            # next aim is scaled by it, or the realised profile would overshoot the jerk
+            slowing = self._slowing * math.copysign(1.0, u0)
+            ratio = min(max(slowing / self._brake_decel, 0.5), 2.0)
+            self._brake_gain = 0.5 * (self._brake_gain + ratio)  # one period is noisy
         cfg = self.config
-        J = cfg.emergency_jerk
-        slowing = max(0.0, self._slowing * math.copysign(1.0, u0))  # along the motion
-        decel = min(cfg.emergency_decel, slowing + J * DT, math.sqrt(2.0 * J * abs(u0)))
-        u_ref, w_ref, u1, w1 = self._model_stop(u0, w0, max(decel, slowing - J * DT, 0.1))
+        decel = braking_decel(abs(u0), self._brake_decel, self._brake_jerk,
+                              cfg.emergency_decel, DT)
+        self._brake_decel = decel
+        u_ref, w_ref, _, _ = self._model_stop(u0, w0, decel / self._brake_gain)
+        u1 = math.copysign(max(0.0, abs(u0) - decel * DT), u0)
+        w1 = w0 * u1 / u0
         # the gentle stop after this one and the SLAM's prediction (slam_odometry
         # "command") take the speed the chair is brought to, not the braking command
         self._command(u1, w1)
         return u_ref, w_ref
 
-    def _coast_speeds(self, u0: float) -> np.ndarray:
-        """Speeds each period of a chair given u_ref = 0 from ``u0``, by the model with θ̂:
-        u decays with the time constant θ1/θ4 (:meth:`_model_stop`), after ``BRAKE_LAG``
-        at u0, down to 1 cm/s."""
-        t1, t4 = (float(v) for v in self.controller.theta_hat[[0, 3]])
-        e = math.exp(-t4 * DT / t1) if t1 > 0 and t4 > 0 else 0.9
-        n = int(math.ceil(math.log(0.01 / max(abs(u0), 0.011)) / math.log(e)))
-        lag = int(round(BRAKE_LAG / DT))
-        return np.array([u0] * lag + [u0 * e ** (k + 1) for k in range(max(n, 1))] + [0.0])
+    def _gentlest_jerk(self, u0: float, decel: float) -> float:
+        """The jerk limit of a stop with the drives from the measured motion (deceleration
+        ``decel`` now): ``emergency_jerk`` if the footprint, braked so to rest, touches
+        no wall and no person as predicted (every margin 0) while it still moves
+        (> 0.02 m/s), else twice that if that does, else none (``emergency_decel`` at
+        once). The comfort limit yields to *passive safety* (Fraichard 2007: if a
+        person meets the chair, it is at rest): a walker who crosses 0.7 m ahead of a
+        chair at 0.74 m/s met it still moving at 0.05 m/s under 3.5 m/s³ and at rest
+        under 5 (tests/pipeline/test_flat_world.py)."""
+        cfg = self.config
+        known = self._known
+        touch = replace(known, margins=np.zeros(len(known.margins)), person_margin=0.0)
+        sign = math.copysign(1.0, u0)
+        for jerk in (cfg.emergency_jerk, 2.0 * cfg.emergency_jerk):
+            decels = np.array(stop_profile(abs(u0), decel, jerk, cfg.emergency_decel, DT))
+            us = abs(u0) - np.cumsum(decels) * DT
+            moving = np.concatenate(([abs(u0)], us[us > 0.02])) * sign
+            if self._speeds_keep_margins(moving, touch, spare=0.0):
+                return jerk
+        return math.inf
 
     def _model_stop(self, u0: float, w0: float,
                     decel: float) -> tuple[float, float, float, float]:

@@ -27,7 +27,7 @@ LAYERS = [
     ["identification"],
     ["pipeline.kernels", "pipeline.geometry"],
     ["pipeline.perception"],
-    ["pipeline.slam", "pipeline.planning", "pipeline.control"],
+    ["pipeline.slam", "pipeline.planning", "pipeline.control", "pipeline.braking"],
     ["pipeline.evaluation.metrics", "pipeline.evaluation.passage", "pipeline.evaluation.comfort",
      "pipeline.evaluation.consistency", "pipeline.beliefs"],
     ["pipeline.loop", "pipeline.policy"],

@@ -25,7 +25,7 @@ localization = "slam"    # pose source of the loop: "slam" or "odometry" (quicke
 start_room_behind = 0.0  # m behind the start known clear (a back-off may use it before the
                          # chair drove; 0: the laser never saw it)
 emergency_decel = 2.5    # m/s² of the stop when no gentler one keeps the margins, reached
-emergency_jerk = 5.0     #   at this rate (m/s³)
+emergency_jerk = 3.5     #   and left at this rate (m/s³; pipeline.braking)
 
 # [gains.mine]           # a set may run your own controller instead (README "Python API"):
 # policy = "my_policy.py:MyPolicy"   # module:Class or file.py:Class (relative to this
@@ -142,7 +142,8 @@ GAIN_SET = Table(fields={
                               doc="the stop when no gentler one keeps the margins, braking "
                               "with the drives by the model θ̂ (default 2.5)"),
     "emergency_jerk": Number(lo=0.5, hi=100.0, unit="m/s³",
-                             doc="how fast that stop's deceleration may grow (default 5)"),
+                             doc="how fast that stop's deceleration may grow and fall "
+                             "(default 3.5)"),
     "policy": Text(max_len=1000, doc="run this controller instead of the paper's pipeline: "
                    "module:Class or file.py:Class (relative to this file's folder); the set "
                    "has no other key then"),

@@ -8,8 +8,10 @@ stands and not looked into before these assertions were written; since then its 
 runs that came within 2 cm of a wall (70242, 70342, 70461: a back-off at the start into a
 wall never seen, a start 5 mm from a wall) were looked into and mended, and later its
 new comfort violations under the lattice's shorter view rule (which then applied from a
-moving start too: 70416, 70330, 70141), so it is no longer untouched. Feasibility (is there a
-footprint-clear way at all, from the scenario's truth) is
+moving start too: 70416, 70330, 70141), and its comfort violations' traces (with those of
+20000–20199 and 90000–90199) when the stop with the drives was made jerk-limited, so it is
+no longer untouched (that change was then run once on the unseen 110000–110199).
+Feasibility (is there a footprint-clear way at all, from the scenario's truth) is
 :func:`pipeline.evaluation.feasible.clear_path_exists`.
 """
 
@@ -136,9 +138,10 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: 16 crossed runs break a comfort limit "
-                   "(jerk 5.0–9.6 m/s³, 6 of them also 1.6–2.1 m/s²: stops with the "
-                   "drives for a person stepping into the path)")
+@pytest.mark.xfail(strict=True, reason="not met yet: 6 crossed runs break a comfort limit "
+                   "(jerk 5.9–8.3 m/s³, 3 of them also 1.6–2.0 m/s²: 4 stops with the "
+                   "drives that only a harder stop ends before a person stepping into "
+                   "the path, 2 replans whose new path curves at once)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
     them (acceleration, jerk, clearance, speed near the doorway)."""
@@ -149,8 +152,8 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 364 of the 481 runs "
-                   "in which a footprint-clear way exists (75.7 %, target 98 %); see the "
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 365 of the 481 runs "
+                   "in which a footprint-clear way exists (75.9 %, target 98 %); see the "
                    "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
     v = judge("default", sweep, GAINS.criteria)
