@@ -703,10 +703,9 @@ class DoorCrossing:
         the aim given to the model is divided by the ratio of the deceleration the
         encoders measured over the last period to the one aimed at (averaged with the
         ratio before; chairs braked 15–27 % harder than θ̂ said in the sweeps' stops,
-        and the profile's jerk with them). That stop
-        is as short as letting the chair coast down with a zero command (0.28 m from
-        0.7 m/s, the drives' lag aside), and coasting starts at its full deceleration, a
-        jerk above the comfort limit.
+        and the profile's jerk with them). That stop is as short as letting the chair
+        coast down with a zero command (0.28 m from 0.7 m/s, the drives' lag aside), and
+        coasting starts at its full deceleration, a jerk above the comfort limit.
         An instant stop from 0.7 m/s is a jerk above the comfort limit at the control
         period; most stops need not be one. Returns the command (and notes what it
         expects the chair to do, :meth:`_command`)."""
@@ -751,8 +750,9 @@ class DoorCrossing:
         (> 0.02 m/s), else twice that if that does, else none (``emergency_decel`` at
         once). The comfort limit yields to *passive safety* (Fraichard 2007: if a
         person meets the chair, it is at rest): a walker who crosses 0.7 m ahead of a
-        chair at 0.74 m/s met it still moving at 0.05 m/s under 3.5 m/s³ and at rest
-        under 5 (tests/pipeline/test_flat_world.py)."""
+        chair at 0.74 m/s met it still moving at 0.05 m/s under 3.5 m/s³ alone; with
+        this choice the chair is at rest a period before (tests/pipeline/
+        test_flat_world.py). Once a stop, not every period."""
         cfg = self.config
         known = self._known
         touch = replace(known, margins=np.zeros(len(known.margins)), person_margin=0.0)
