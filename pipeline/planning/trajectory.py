@@ -7,6 +7,19 @@ start tangent is clamped to the current direction of motion (or the chair's head
 rest) so that a replanned path leaves in the direction the chair already moves; the end
 is natural (p'' = 0, the chair arrives straight).
 
+A replan of a chair in motion (desired speed at least ``CURVATURE_FROM``) also matches
+the curvature κ₀ = (ḣ_d × ḧ_d)/|ḣ_d|³ of the trajectory it leaves: p''(0) = κ₀ n (n the
+unit normal; the chord parameter is arc length to first order at the start). A cubic
+takes one condition at each end, so that spline is a quintic (``make_interp_spline``,
+k = 5: p', p'' at the start, p'' = p''' = 0 at the end), C⁴ and still through every
+point. Without it the normal acceleration v₀²κ jumped at the replan to whatever the new
+spline's first curve asked for (0.29 → 1.63 m/s² in one period), a jerk the comfort
+limits forbid; with it the whole desired acceleration ḧ_d is continuous. Such a replan
+also skips the nodes (but the last) it would reach within ``LEAD`` s at v₀ (and, as every
+path, those within ``min_first``): the tangent is clamped, and a node 0.35 m ahead and
+0.15 m aside at 0.7 m/s asks for a curve the time law cannot slow for (the start is
+faster than the curvature's cap: 2 m/s² sideways).
+
 Time law. Let σ be arc length, σ(s) = ∫|p'| ds. The speed σ̇ is bounded by a cap
 
     σ̇ ≤ c(σ) = min(v_max, √(a_lat / κ), w_max / κ, v_slow near the given points)
@@ -52,6 +65,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import BSpline, CubicSpline, PPoly, make_interp_spline
+
+CURVATURE_FROM = 0.05  # m/s: a replan this fast or faster starts on the old curvature
+LEAD = 0.7  # s: a moving replan skips the nodes (but the last) it would reach sooner
 
 
 @dataclass
@@ -101,7 +117,7 @@ class Trajectory:
     """h_d(t) along a C² spline with a time law σ(t); evaluate with ``state(t)``."""
 
     t0: float
-    spline: CubicSpline  # p(s), s chord-length parameter
+    spline: PPoly  # p(s), s chord-length parameter: a CubicSpline, quintic after a replan
     s_of_sigma: CubicSpline  # inverse of the arc length
     sigma_of_t: BSpline  # time law σ(t), t relative to t0
     length: float
@@ -211,6 +227,21 @@ class _Pieces:
         return (p, dp, 2.0 * ddp), (q, dq, 2.0 * ddq)
 
 
+def _quintic(chord: np.ndarray, pts: np.ndarray, tangent: np.ndarray,
+             second: np.ndarray) -> PPoly:
+    """The C⁴ quintic interpolating spline p(s) of a replan (module doc): p'(0) the
+    unit ``tangent``, p''(0) = ``second`` (κ₀ times the unit normal), p'' = p''' = 0 at
+    the end; as a ``PPoly`` (scipy's ``from_spline`` takes one component at a time), its
+    zero-length end intervals dropped."""
+    b = make_interp_spline(chord, pts, k=5, bc_type=([(1, tangent), (2, second)],
+                                                      [(2, np.zeros(2)), (3, np.zeros(2))]))
+    parts = [PPoly.from_spline(BSpline(b.t, b.c[:, i], b.k)) for i in range(2)]
+    x = parts[0].x
+    keep = np.diff(x) > 0.0
+    c = np.stack([q.c for q in parts], axis=-1)[:, keep]
+    return PPoly(c, np.concatenate([x[:-1][keep], x[-1:]]))
+
+
 def _profile_sq(sigma: np.ndarray, cap_sq: np.ndarray, a: float) -> np.ndarray:
     """v²(σ) = min over k of cap_k² + 2a|σ − σ_k| (forward and backward passes)."""
     fwd = np.minimum.accumulate(cap_sq - 2 * a * sigma) + 2 * a * sigma
@@ -234,20 +265,24 @@ def build_trajectory(
         limits: ``Limits``.
         t0: absolute start time (s).
         start: desired state to continue from (replanning): position, speed and tangential
-            acceleration are matched exactly; the direction of ``start.dh`` clamps the
-            spline's start tangent.
+            acceleration are matched exactly, and at speed (``CURVATURE_FROM``) the
+            curvature too; the direction of ``start.dh`` clamps the spline's start
+            tangent.
         heading: start tangent direction (rad) when at rest (e.g. the chair's ψ).
         slow_points: (m, 2) points (doorways, people) around which the speed is ``v_slow``.
     """
     lim = limits or Limits()
     pts = np.asarray(points, float).reshape(-1, 2)
-    v0, a0, tangent = 0.0, 0.0, None
+    v0, a0, tangent, curvature = 0.0, 0.0, None, None
     if start is not None:
         pts = np.vstack([start.h, pts[1:]]) if len(pts) > 1 else np.vstack([start.h, pts])
         v0 = float(np.hypot(*start.dh))
         if v0 > 1e-6:
             tangent = np.asarray(start.dh, float) / v0
             a0 = float(np.asarray(start.ddh) @ tangent)
+        if v0 > CURVATURE_FROM:  # κ = (ḣ × ḧ)/|ḣ|³ of the trajectory being left
+            dh, ddh = np.asarray(start.dh, float), np.asarray(start.ddh, float)
+            curvature = float(dh[0] * ddh[1] - dh[1] * ddh[0]) / v0 ** 3
     if tangent is None and heading is not None:
         tangent = np.array([np.cos(heading), np.sin(heading)])
     # drop points too close to their predecessor (the spline would kink), and, but the
@@ -256,15 +291,19 @@ def build_trajectory(
     keep = [0]
     for i in range(1, len(pts)):
         gap = np.hypot(*(pts[i] - pts[keep[-1]]))
-        near_start = np.hypot(*(pts[i] - pts[0])) < lim.min_first and i < len(pts) - 1
+        near_start = np.hypot(*(pts[i] - pts[0])) < max(lim.min_first, LEAD * v0) and \
+            i < len(pts) - 1
         if gap > 0.05 and not near_start:
             keep.append(i)
     pts = pts[keep]
     if len(pts) < 2:
         pts = np.vstack([pts[0], pts[0] + 1e-3 * (tangent if tangent is not None else [1, 0])])
     chord = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
-    bc_start = (1, tangent) if tangent is not None else (2, np.zeros(2))
-    spline = CubicSpline(chord, pts, bc_type=(bc_start, (2, np.zeros(2))))
+    if curvature is not None:
+        spline = _quintic(chord, pts, tangent, curvature * np.array([-tangent[1], tangent[0]]))
+    else:
+        bc_start = (1, tangent) if tangent is not None else (2, np.zeros(2))
+        spline = CubicSpline(chord, pts, bc_type=(bc_start, (2, np.zeros(2))))
 
     # arc length on a fine grid
     n = max(20, int(np.ceil(chord[-1] / lim.ds)) * 2)

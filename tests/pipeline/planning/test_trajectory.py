@@ -1,4 +1,4 @@
-"""C² spline and comfort-limited time law (pipeline/trajectory.py)."""
+"""C² spline and comfort-limited time law (pipeline/planning/trajectory.py)."""
 
 from __future__ import annotations
 
@@ -73,8 +73,10 @@ def test_replanning_is_continuous_in_position_and_velocity():
         s2 = tr2.state(tc)
         np.testing.assert_allclose(s2.h, st.h, atol=1e-9)
         np.testing.assert_allclose(s2.dh, st.dh, atol=1e-9)
-        tan = st.dh / np.hypot(*st.dh)
-        assert abs((s2.ddh - st.ddh) @ tan) < 1e-6  # tangential acceleration matched
+        # the whole acceleration is matched, the normal part v²κ too: the spline of a
+        # moving replan starts on the old curvature (a cubic's did not, and the normal
+        # acceleration jumped to what the new first curve asked for)
+        np.testing.assert_allclose(s2.ddh, st.ddh, atol=1e-6)
         # just after the switch the desired state moves on smoothly
         s3 = tr2.state(tc + 0.01)
         assert np.hypot(*(s3.h - st.h)) <= 0.01 * lim.v_max + 1e-6
@@ -97,3 +99,23 @@ def test_positions_are_the_states_positions_exactly():
         ts = np.concatenate([[tr.t0 - 1.0], np.arange(tr.t0, tr.t0 + tr.duration + 1.0, 0.07)])
         expected = np.array([tr.state(t).h for t in ts])
         np.testing.assert_array_equal(tr.positions(ts), expected)
+
+
+def test_a_fast_replan_skips_a_node_it_cannot_turn_to():
+    """A replan at 0.7 m/s whose first node lies 0.35 m ahead and 0.1–0.2 m to the side
+    (the frontier planner's nodes are Δd = 0.2 m apart; seed 20034 of the people sweep
+    replanned so): the nodes the chair would reach within ``LEAD`` s are skipped, so the
+    lateral acceleration stays within ``a_lat``. Keeping the node, the start faster than
+    the curvature's cap drove 1.4–2.4 m/s² sideways (measured before the rule)."""
+    from wheelchair_twin.pipeline.planning.trajectory import LEAD, DesiredState
+
+    lim = Limits()
+    assert LEAD * 0.7 > 0.4  # the node at 0.35–0.40 m is within the lead
+    for off in (0.1, 0.15, 0.2):
+        start = DesiredState(0.0, np.zeros(2), np.array([0.7, 0.0]), np.zeros(2))
+        pts = np.array([[0, 0], [0.35, -off], [0.9, -off - 0.05], [1.6, -off - 0.05],
+                        [2.4, -off - 0.05]])
+        tr = build_trajectory(pts, lim, start=start)
+        *_, alat = _kinematics(tr)
+        assert alat.max() <= lim.a_lat
+        np.testing.assert_allclose(tr.state(tr.t0 + tr.duration).h, pts[-1], atol=1e-6)
