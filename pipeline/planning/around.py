@@ -31,9 +31,10 @@ until one passes:
 
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
-refuses a plan whose h accelerates by more than 2 m/s² in its first 3 s (:func:`kinked`:
-a replan from a moving state into nodes that fold back) and one that drives the chair
-backwards by more than 5 cm (:func:`reverse_travel`: the laser sees only ahead).
+refuses a plan whose h accelerates by more than 1.5 m/s² in its first 3 s (:func:`kinked`:
+a replan from a moving state into nodes that fold back or turn sharply) and one that
+drives the chair backwards by more than 5 cm (:func:`reverse_travel`: the laser sees
+only ahead).
 
 Every candidate's time law keeps to ``Limits.v_slow`` near the doorway and near every
 tracked person (:func:`slow_points`): a person beside the path may step into it, and the
@@ -72,10 +73,12 @@ WALKING = 0.25
 #: added to the person margin when a person is drawn into the scan (m): the chair's body
 #: cuts inside the curves of h's path
 GROW = 0.05
-#: most acceleration of h (m/s²) in the first ``KINK_WINDOW`` s of a plan: a replan from
-#: the desired state into nodes that fold back makes a kink the time law cannot slow for
-#: (17 m/s² seen), and the controller answers it with a reverse command (9 m/s³ of jerk)
-KINK_ACCEL = 2.0
+#: most acceleration of h (m/s²) in the first ``KINK_WINDOW`` s of a plan, the comfort
+#: limit on the chair's (``pipeline.evaluation.comfort``): a replan from the desired state
+#: into nodes that fold back or turn sharply makes a kink the time law cannot slow for
+#: (17 m/s² seen), and the controller answers it with a reverse command (9 m/s³ of jerk;
+#: a 63° turn within 0.4 m at 0.4 m/s asked 1.9 m/s² and drew 6.7 m/s³)
+KINK_ACCEL = 1.5
 KINK_WINDOW = 3.0
 #: s between two searches of the chair's motions (candidate 5) after one found nothing
 LATTICE_EVERY = 1.0

@@ -138,11 +138,10 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: 7 crossed runs break a comfort limit "
-                   "(jerk 5.4–8.3 m/s³, 3 of them also 1.6–2.0 m/s²: 5 stops with the "
+@pytest.mark.xfail(strict=True, reason="not met yet: 5 crossed runs break a comfort limit "
+                   "(jerk 5.9–8.3 m/s³, 3 of them also 1.6–2.0 m/s²: 5 stops with the "
                    "drives that only a harder stop ends before a person stepping into "
-                   "the path, 1 stop after a replan found no way, 1 replan onto a path "
-                   "that turns 63° within 0.4 m)")
+                   "the path)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
     them (acceleration, jerk, clearance, speed near the doorway)."""
@@ -153,8 +152,8 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 363 of the 481 runs "
-                   "in which a footprint-clear way exists (75.5 %, target 98 %); see the "
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 362 of the 481 runs "
+                   "in which a footprint-clear way exists (75.3 %, target 98 %); see the "
                    "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
     v = judge("default", sweep, GAINS.criteria)

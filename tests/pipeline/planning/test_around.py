@@ -9,14 +9,16 @@ import math
 import numpy as np
 
 from wheelchair_twin.pipeline.planning.around import (
+    KINK_ACCEL,
     REVERSE_LIMIT,
     SweptPlanner,
+    kinked,
     reverse_travel,
     slow_points,
 )
 from wheelchair_twin.pipeline.planning.footprint import Body, Clearance, Obstacles, trajectory_poses
 from wheelchair_twin.pipeline.planning.frontier import Path, PlannerParams
-from wheelchair_twin.pipeline.planning.trajectory import Limits, build_trajectory
+from wheelchair_twin.pipeline.planning.trajectory import DesiredState, Limits, build_trajectory
 
 BODY = Body(rear=0.25, front=0.75, half=0.31, a=0.7)
 DOOR, NORMAL = np.array([0.0, 3.0]), np.array([0.0, 1.0])
@@ -71,3 +73,25 @@ def test_the_chair_passes_a_person_at_the_slow_speed():
         assert close.any()
         assert v[close].max() <= near_speed + 1e-6
         assert v[close].max() > near_speed - 0.1  # it does go that fast there
+
+
+def test_a_replan_onto_a_sharp_turn_is_refused():
+    """The replan of seed 70173 (held-out people sweep, t = 16.0 s), entered by hand: the
+    chair moves at 0.39 m/s up and to the right, the planner's next nodes turn 63° down
+    within 0.4 m, then round. Its h would accelerate by 1.9 m/s² (the controller drew
+    6.7 m/s³ of jerk from it): more than the comfort limit, so the plan is refused; the
+    rule's earlier 2 m/s² took it."""
+    start = DesiredState(16.0, np.array([2.7, 0.05]), np.array([0.36, 0.14]),
+                         np.array([0.34, 0.25]))
+    nodes = np.array([[2.86, -0.09], [3.0, -0.22], [3.12, -0.39], [3.31, -0.34],
+                      [3.47, -0.23], [3.58, -0.07], [3.64, 0.12], [3.66, 0.32], [3.67, 0.5],
+                      [3.87, 0.52], [4.05, 0.59], [4.21, 0.7], [4.38, 0.81], [4.55, 0.92]])
+    traj = build_trajectory(np.vstack([start.h, nodes]), t0=16.0, start=start)
+    ts = np.arange(16.0, 19.0, 0.05)
+    peak = max(float(np.hypot(*traj.state(float(t)).ddh)) for t in ts)
+    assert KINK_ACCEL < peak < 2.0
+    assert kinked(traj, 16.0)
+    # the same nodes, taken from rest along the first leg: a gentle plan, not refused
+    calm = build_trajectory(np.vstack([start.h, nodes]), t0=16.0,
+                            heading=math.atan2(-0.27, 0.3))
+    assert not kinked(calm, 16.0)
