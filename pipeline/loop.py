@@ -190,10 +190,10 @@ class DoorCrossing:
         self.config = cfg = config or LoopConfig()
         # the stages' parameters completed with this chair's build (copies: the caller's
         # config is left as it was, and may be shared between runs)
-        self.planner_params = replace(cfg.planner, a=chair.control_point,
-                                      chair_width=chair.width)
-        self.door_params = replace(cfg.door, chair_width=chair.width)
         self.body = Body.of(chair)
+        self.planner_params = replace(cfg.planner, a=chair.control_point,
+                                      chair_width=chair.width, rear=self.body.rear)
+        self.door_params = replace(cfg.door, chair_width=chair.width)
         # where the jamb margin holds along the doorway's axis: the chair's extent on the
         # straight crossing (approach before the door line, beyond after it)
         self._passage = passage_depth(self.body, self.planner_params.approach,

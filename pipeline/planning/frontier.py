@@ -23,8 +23,11 @@ Beyond the paper (which stopped the control point at the doorway's midpoint):
   the midpoint): a straight approach of up to ``approach`` metres before the door line and
   an extension ``beyond`` (1.15 m) after it. The chair's footprint runs from 0.25 m behind
   the axle to 0.75 m ahead, h is 0.7 m ahead: the rear is 0.95 m behind h, so h must pass
-  ≥ 0.95 m beyond the door line (+ margin) before the whole chair has crossed;
-* ``blocked``: if the doorway corridor (door point, extension, the shortest approach) has
+  ≥ 0.95 m beyond the door line (+ margin) before the whole chair has crossed. When
+  something (a person) stands on that extension but not in the doorway, the path leaves
+  the doorway straight and then turns aside, deep enough for the turned chair's rear
+  (:meth:`FrontierPlanner._exit`);
+* ``blocked``: if the doorway corridor (door point, extension or exit, the shortest approach) has
   less than half the chair width (+ margin) of clearance to the scan points (a person in
   the doorway), if no frontier window exists over a stretch longer than ``max_gap``, or
   if the spline comes closer than half the chair width to a scan point, ``plan`` returns
@@ -38,6 +41,7 @@ times one plan).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,6 +70,9 @@ class PlannerParams:
             is declared blocked.
         a: control point ahead of the axle (paper §III: 0.7 m).
         door_fit_radius: scan points within this of the midpoint fit the door line.
+        rear: the chair's footprint behind the axle (twin: 0.25 m).
+        exit_bends: angles (rad) to the door normal at which the path may leave the
+            doorway when something stands on the straight extension (:meth:`_exit`).
     """
 
     delta_d: float = 0.2
@@ -77,6 +84,8 @@ class PlannerParams:
     max_gap: float = 0.6
     a: float = 0.7
     door_fit_radius: float = 1.0
+    rear: float = 0.25
+    exit_bends: tuple[float, ...] = (0.35, 0.7, 1.05)
 
     @property
     def half_width(self) -> float:
@@ -213,10 +222,8 @@ class FrontierPlanner:
         path = Path(np.zeros((0, 2)), 0, np.asarray(door, float), n @ R.T)
 
         # doorway corridor: the door point and the extension beyond it
-        ext = D + np.outer(np.arange(1, int(round(p.beyond / p.delta_d)) + 1) * p.delta_d, n)
-        ext[-1] = D + p.beyond * n
-        corridor = np.vstack([D, ext])
-        if np.any(_clearance(corridor, pts) < hw):
+        ext = self._exit(D, n, pts, hw)
+        if ext is None:
             path.blocked, path.reason = True, "doorway not traversable (clearance)"
             return path
         # straight approach, as long as it is clear, ahead of r_min and ahead of h along
@@ -266,6 +273,52 @@ class FrontierPlanner:
         return path
 
     # ---- pieces ------------------------------------------------------------------------
+    def _exit(self, D: np.ndarray, n: np.ndarray, pts: np.ndarray,
+              hw: float) -> np.ndarray | None:
+        """The nodes after the door point (laser frame), or None when the doorway is not
+        traversable: the straight extension of ``beyond`` along n when its nodes (and the
+        door point) keep ``hw`` from every scan point; else an exit that turns aside.
+
+        A person standing just beyond the doorway, near its axis, blocks the straight
+        extension though the chair could turn aside once through. The exit keeps the
+        straight nodes that are clear (at least one), then heads off at an angle β of
+        ``exit_bends`` to n (the gentlest first, each on the side away from what blocks
+        the straight way first), until h is deep enough that the chair's rear, turned
+        by β, is as far past the door line as the straight crossing puts it:
+        depth(h) ≥ (beyond − a − rear) + (a + rear) cos β + (w/2) sin β. The first exit
+        whose nodes keep ``hw`` is taken; the swept-footprint test of every plan
+        (:mod:`.around`) decides whether the whole chair clears the jambs in the turn."""
+        p = self.params
+        k = int(round(p.beyond / p.delta_d))
+        straight = D + np.outer(np.arange(1, k + 1) * p.delta_d, n)
+        straight[-1] = D + p.beyond * n
+        ok = _clearance(np.vstack([D, straight]), pts) >= hw
+        if ok.all():
+            return straight
+        clear = int(np.argmin(ok)) - 1  # straight nodes clear before the first blocked one
+        if clear < 1:
+            return None
+        side = np.array([-n[1], n[0]])
+        first_blocked = straight[clear]
+        culprit = pts[int(np.argmin(np.hypot(*(pts - first_blocked).T)))]
+        away = -1.0 if (culprit - D) @ side > 0.0 else 1.0
+        tail = p.a + p.rear
+        rear_depth = p.beyond - tail  # the straight crossing's rear past the door line
+        for beta in p.exit_bends:
+            need = rear_depth + tail * math.cos(beta) + p.half_width * math.sin(beta)
+            for sign in (away, -away):
+                d = math.cos(beta) * n + sign * math.sin(beta) * side
+                for m in range(clear, 0, -1):  # the longest straight part first
+                    run = (need - m * p.delta_d) / math.cos(beta)
+                    if run <= 0.0:
+                        continue
+                    j = np.arange(1, int(math.ceil(run / p.delta_d)) + 1) * p.delta_d
+                    j[-1] = run
+                    cand = np.vstack([straight[:m], straight[m - 1] + np.outer(j, d)])
+                    if np.all(_clearance(cand, pts) >= hw):
+                        return cand
+        return None
+
     def _normal(self, D: np.ndarray, pts: np.ndarray, given: np.ndarray | None) -> np.ndarray:
         """Unit door normal in the laser frame, pointing away from the laser."""
         if given is not None:

@@ -120,3 +120,38 @@ def test_replan_continues_from_the_desired_state():
     s2 = path2.trajectory.state(2.0)
     np.testing.assert_allclose(s2.h, st.h, atol=1e-9)
     np.testing.assert_allclose(s2.dh, st.dh, atol=1e-9)
+
+
+@pytest.mark.parametrize("aside", [-0.15, 0.15])
+def test_a_person_just_beyond_the_doorway_is_left_aside(aside):
+    """A person standing 1.3 m beyond the door line, 0.15 m off its axis: the straight
+    extension (1.15 m on, half the chair width + margin from every scan point) is blocked,
+    but the doorway is not. The path keeps its straight part through the door, then turns
+    away from the person's side, deep enough that the chair's rear turned by the exit's
+    angle is as far past the door line as the straight crossing puts it; every node keeps
+    the clearance. A person in the doorway itself still blocks (test above)."""
+    segs, D, normal = room("middle", width=1.0)
+    pose = np.array([1.5, 0.0, 0.0])
+    person = (D[0] + 1.3, D[1] + aside)
+    params = PlannerParams()
+    planner = FrontierPlanner(params)
+    alone = planner.plan(scan_from(pose, segs), pose, D)
+    assert not alone.blocked
+    straight = alone.nodes[alone.door_index + 1:]
+    assert np.abs(straight[:, 1] - D[1]).max() < 1e-9  # without the person: straight on
+    scan = scan_from(pose, segs, circles=[(person, 0.25)])
+    pts = _scan_points(scan, pose)
+    assert _min_dist(straight, pts).min() < params.half_width + 0.5 * params.margin
+    path = planner.plan(scan, pose, D)
+    assert not path.blocked, path.reason
+    exit_ = path.nodes[path.door_index + 1:]
+    assert _min_dist(exit_, pts).min() >= params.half_width + 0.5 * params.margin
+    assert np.abs(exit_[0, 1] - D[1]) < 1e-9  # it leaves the doorway straight
+    lateral = exit_[-1, 1] - D[1]
+    assert np.sign(lateral) == -np.sign(aside) and abs(lateral) > 0.2
+    last = exit_[-1] - exit_[-2]
+    beta = np.arctan2(abs(last[1]), last[0])
+    tail = params.a + params.rear
+    depth = exit_[-1, 0] - D[0]
+    need = params.beyond - tail + tail * np.cos(beta) + params.half_width * np.sin(beta)
+    assert depth >= need - 1e-9
