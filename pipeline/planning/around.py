@@ -31,8 +31,9 @@ until one passes:
 
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
-refuses a plan whose h accelerates by more than 1.5 m/s² in its first 3 s (:func:`kinked`:
-a replan from a moving state into nodes that fold back or turn sharply) and one that
+refuses a plan whose h accelerates by more than 1.5 m/s², or changes its acceleration
+faster than 5 m/s³, in its first 3 s (:func:`kinked`: a replan from a moving state into
+nodes that fold back, turn sharply or zigzag close ahead) and one that
 drives the chair backwards by more than 5 cm (:func:`reverse_travel`: the laser sees
 only ahead).
 
@@ -79,6 +80,11 @@ GROW = 0.05
 #: (17 m/s² seen), and the controller answers it with a reverse command (9 m/s³ of jerk;
 #: a 63° turn within 0.4 m at 0.4 m/s asked 1.9 m/s² and drew 6.7 m/s³)
 KINK_ACCEL = 1.5
+#: most jerk of h (m/s³) in that window, the comfort limit on the chair's jerk: a replan
+#: starts on the acceleration it leaves, but not on its rate of change, and nodes that
+#: zigzag close ahead swing the acceleration at once (0.8 m/s² in 0.1 s at 0.42 m/s, and
+#: the controller drew 5.2–6 m/s³ from it); the time law's caps cannot slow a start
+KINK_JERK = 5.0
 KINK_WINDOW = 3.0
 #: s between two searches of the chair's motions (candidate 5) after one found nothing
 LATTICE_EVERY = 1.0
@@ -88,10 +94,16 @@ REVERSE_LIMIT = 0.05
 
 
 def kinked(traj, t0: float) -> bool:
-    """Does h accelerate by more than :data:`KINK_ACCEL` in the first
-    :data:`KINK_WINDOW` s of ``traj`` (sampled every 0.05 s)? Such a plan is not taken."""
-    ts = np.arange(t0, min(t0 + KINK_WINDOW, traj.t0 + traj.duration) + 1e-9, 0.05)
-    return any(float(np.hypot(*traj.state(float(t)).ddh)) > KINK_ACCEL for t in ts)
+    """Does h accelerate by more than :data:`KINK_ACCEL`, or its acceleration change
+    faster than :data:`KINK_JERK`, in the first :data:`KINK_WINDOW` s of ``traj``
+    (sampled every 0.05 s, the jerk as the difference of neighbouring samples)? Such a
+    plan is not taken."""
+    step = 0.05
+    ts = np.arange(t0, min(t0 + KINK_WINDOW, traj.t0 + traj.duration) + 1e-9, step)
+    ddh = np.array([traj.state(float(t)).ddh for t in ts]).reshape(-1, 2)
+    if np.hypot(*ddh.T).max(initial=0.0) > KINK_ACCEL:
+        return True
+    return bool(np.hypot(*np.diff(ddh, axis=0).T).max(initial=0.0) > KINK_JERK * step)
 
 
 def slow_points(door: np.ndarray, people: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ start tangent is clamped to the current direction of motion (or the chair's head
 rest) so that a replanned path leaves in the direction the chair already moves; the end
 is natural (p'' = 0, the chair arrives straight).
 
-A replan of a chair in motion (desired speed at least ``CURVATURE_FROM``) also matches
+A replan of a chair in motion (desired speed at least ``curvature_from``) also matches
 the curvature κ₀ = (ḣ_d × ḧ_d)/|ḣ_d|³ of the trajectory it leaves: p''(0) = κ₀ n (n the
 unit normal; the chord parameter is arc length to first order at the start). A cubic
 takes one condition at each end, so that spline is a quintic (``make_interp_spline``,
@@ -15,16 +15,24 @@ k = 5: p', p'' at the start, p'' = p''' = 0 at the end), C⁴ and still through 
 point. Without it the normal acceleration v₀²κ jumped at the replan to whatever the new
 spline's first curve asked for (0.29 → 1.63 m/s² in one period), a jerk the comfort
 limits forbid; with it the whole desired acceleration ḧ_d is continuous. Such a replan
-also skips the nodes (but the last) it would reach within ``LEAD`` s at v₀ (and, as every
+also skips the nodes (but the last) it would reach within ``lead`` s at v₀ (and, as every
 path, those within ``min_first``): the tangent is clamped, and a node 0.35 m ahead and
 0.15 m aside at 0.7 m/s asks for a curve the time law cannot slow for (the start is
 faster than the curvature's cap: 2 m/s² sideways).
 
 Time law. Let σ be arc length, σ(s) = ∫|p'| ds. The speed σ̇ is bounded by a cap
 
-    σ̇ ≤ c(σ) = min(v_max, √(a_lat / κ), w_max / κ, v_slow near the given points)
+    σ̇ ≤ c(σ) = min(v_max, √(a_lat / κ), w_max / κ, ∛(j_lat / |dκ/dσ|),
+                   v_slow near the given points)
 
-(κ the curvature; a_lat the centripetal-acceleration limit). A forward/backward pass with
+(κ the curvature; a_lat the centripetal-acceleration limit). The normal acceleration
+v²κ changes at d(v²κ)/dt = 2vσ̈κ + v³ dκ/dσ: the first term is bounded through σ̈ and κ;
+the second, the jerk of the curvature's change where the spline goes from straight into
+a curve (a node Δd = 0.2 m aside asks for dκ/dσ of several 1/m²), only by the cube-root
+cap. The cap cannot act at a moving replan's start, where the speed is v₀ and the new
+spline's dκ/dσ is not the old one's; the planner refuses a replan whose start swings ḧ_d
+faster than the comfort limit (``pipeline.planning.around.kinked``). A forward/backward
+pass with
 a linear acceleration a_raw = a_max/2 gives the fastest profile r(σ) from σ̇(0) = v0 to
 σ̇(L) = 0 (vectorised: r² = min_k (c_k² + 2 a |σ − σ_k|), a cumulative minimum). In time,
 r(t) is Lipschitz with constant a_raw; its moving average over τ = 2 a_raw / j_max,
@@ -66,9 +74,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import BSpline, CubicSpline, PPoly, make_interp_spline
 
-CURVATURE_FROM = 0.05  # m/s: a replan this fast or faster starts on the old curvature
-LEAD = 0.7  # s: a moving replan skips the nodes (but the last) it would reach sooner
-
 
 @dataclass
 class Limits:
@@ -84,7 +89,12 @@ class Limits:
         a_lat: centripetal acceleration limit v²κ (m/s²).
         w_max: path yaw-rate limit v κ (rad/s).
         blend: duration τ_b of the continuity blend at replanning (s).
+        j_lat: limit on the jerk of the curvature's change, v³·|dκ/dσ| (m/s³).
         min_first: nodes (but the last) closer than this to the start are dropped (m).
+        lead: a moving replan also drops the nodes (but the last) it would reach within
+            this time at its start speed (s).
+        curvature_from: a replan at this desired speed or faster starts on the curvature
+            of the trajectory it leaves (m/s).
         dt: time grid of the time law (s).
         ds: arc-length grid of the cap (m).
     """
@@ -96,8 +106,11 @@ class Limits:
     j_max: float = 1.5
     a_lat: float = 0.8
     w_max: float = 1.0
+    j_lat: float = 1.5
     blend: float = 2.0
     min_first: float = 0.3
+    lead: float = 0.7
+    curvature_from: float = 0.05
     dt: float = 0.01
     ds: float = 0.01
 
@@ -265,7 +278,7 @@ def build_trajectory(
         limits: ``Limits``.
         t0: absolute start time (s).
         start: desired state to continue from (replanning): position, speed and tangential
-            acceleration are matched exactly, and at speed (``CURVATURE_FROM``) the
+            acceleration are matched exactly, and at speed (``curvature_from``) the
             curvature too; the direction of ``start.dh`` clamps the spline's start
             tangent.
         heading: start tangent direction (rad) when at rest (e.g. the chair's ψ).
@@ -280,7 +293,7 @@ def build_trajectory(
         if v0 > 1e-6:
             tangent = np.asarray(start.dh, float) / v0
             a0 = float(np.asarray(start.ddh) @ tangent)
-        if v0 > CURVATURE_FROM:  # κ = (ḣ × ḧ)/|ḣ|³ of the trajectory being left
+        if v0 > lim.curvature_from:  # κ = (ḣ × ḧ)/|ḣ|³ of the trajectory being left
             dh, ddh = np.asarray(start.dh, float), np.asarray(start.ddh, float)
             curvature = float(dh[0] * ddh[1] - dh[1] * ddh[0]) / v0 ** 3
     if tangent is None and heading is not None:
@@ -291,7 +304,7 @@ def build_trajectory(
     keep = [0]
     for i in range(1, len(pts)):
         gap = np.hypot(*(pts[i] - pts[keep[-1]]))
-        near_start = np.hypot(*(pts[i] - pts[0])) < max(lim.min_first, LEAD * v0) and \
+        near_start = np.hypot(*(pts[i] - pts[0])) < max(lim.min_first, lim.lead * v0) and \
             i < len(pts) - 1
         if gap > 0.05 and not near_start:
             keep.append(i)
@@ -308,11 +321,17 @@ def build_trajectory(
     # arc length on a fine grid
     n = max(20, int(np.ceil(chord[-1] / lim.ds)) * 2)
     s = np.linspace(0.0, chord[-1], n + 1)
-    d1, d2 = spline(s, 1), spline(s, 2)
+    d1, d2, d3 = spline(s, 1), spline(s, 2), spline(s, 3)
     speed = np.hypot(d1[:, 0], d1[:, 1])
     sigma = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(s))])
     L = float(sigma[-1])
-    kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(speed, 1e-9) ** 3
+    n1 = np.maximum(speed, 1e-9)
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    kappa = np.abs(cross) / n1**3
+    # dκ/dσ = (1/|p'|) d/ds [p' × p'' / |p'|³]
+    #       = (p' × p‴ / |p'|³ − 3 (p' × p'') (p'·p'') / |p'|⁵) / |p'|
+    dkappa = np.abs((d1[:, 0] * d3[:, 1] - d1[:, 1] * d3[:, 0]) / n1**3
+                    - 3.0 * cross * np.sum(d1 * d2, axis=1) / n1**5) / n1
 
     a_raw = 0.5 * lim.a_max
     tau = 2.4 * a_raw / lim.j_max  # bound 2 a_raw/τ = j_max/1.2: headroom for the grid
@@ -323,6 +342,7 @@ def build_trajectory(
                 np.full_like(sigma, lim.v_max),
                 np.sqrt(lim.a_lat / np.maximum(kappa, 1e-12)),
                 lim.w_max / np.maximum(kappa, 1e-12),
+                np.cbrt(lim.j_lat / np.maximum(dkappa, 1e-12)),
             ]
         )
     if slow_points is not None and len(slow_points):

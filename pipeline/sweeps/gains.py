@@ -19,8 +19,11 @@ adapt = true
 switching = true
 v_max = 0.8              # trajectory limits (pipeline.planning.trajectory.Limits)
 v_slow = 0.45
-a_max = 1.0
-j_max = 2.0
+a_max = 0.8
+j_max = 1.5
+a_lat = 0.8              # sideways acceleration v²κ (m/s²)
+j_lat = 1.5              # jerk of the curvature's change v³·|dκ/dσ| (m/s³)
+lead = 0.7               # s: a replan in motion skips the nodes it would reach sooner
 localization = "slam"    # pose source of the loop: "slam" or "odometry" (quicker sweeps)
 start_room_behind = 0.0  # m behind the start known clear (a back-off may use it before the
                          # chair drove; 0: the laser never saw it)
@@ -129,9 +132,16 @@ GAIN_SET = Table(fields={
     "v_slow": dataclasses.replace(_SPEED, doc="speed near the doorway, ≤ v_max "
                                   "(default 0.45)"),
     "a_max": Number(lo=0.0, hi=5.0, lo_open=True, unit="m/s²",
-                    doc="planned acceleration limit (default 1.0)"),
+                    doc="planned acceleration limit (default 0.8)"),
     "j_max": Number(lo=0.0, hi=50.0, lo_open=True, unit="m/s³",
-                    doc="planned jerk limit (default 2.0)"),
+                    doc="planned jerk limit (default 1.5)"),
+    "a_lat": Number(lo=0.0, hi=5.0, lo_open=True, unit="m/s²",
+                    doc="planned sideways (centripetal) acceleration limit v²κ (default 0.8)"),
+    "j_lat": Number(lo=0.0, hi=50.0, lo_open=True, unit="m/s³",
+                    doc="planned jerk of the curvature's change, v³ times dκ/dσ (default 1.5)"),
+    "lead": Number(lo=0.0, hi=5.0, unit="s",
+                   doc="a replan in motion skips the nodes it would reach within this time "
+                   "(default 0.7)"),
     "localization": Choice(options=("slam", "odometry"), default="slam",
                            doc="pose source of the loop"),
     "start_room_behind": Number(lo=0.0, hi=2.0, unit="m",
@@ -333,7 +343,7 @@ def gain_set(src: Path, name: str, d: dict) -> GainSet:
                          f"l = [{g.l[0]:g}, {g.l[1]:g}] (theta_floor)")
     g.switching = v["switching"]
     lim = Limits()
-    for key in ("v_max", "v_slow", "a_max", "j_max"):
+    for key in ("v_max", "v_slow", "a_max", "j_max", "a_lat", "j_lat", "lead"):
         if v[key] is not None:
             setattr(lim, key, v[key])
     if lim.v_slow > lim.v_max:

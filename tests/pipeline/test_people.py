@@ -10,7 +10,9 @@ wall never seen, a start 5 mm from a wall) were looked into and mended, and late
 new comfort violations under the lattice's shorter view rule (which then applied from a
 moving start too: 70416, 70330, 70141), and its comfort violations' traces (with those of
 20000–20199 and 90000–90199) when the stop with the drives was made jerk-limited, so it is
-no longer untouched (that change was then run once on the unseen 110000–110199).
+no longer untouched (that change was then run once on the unseen 110000–110199); the
+cap on the jerk of changing curvature (``Limits.j_lat``) was kept after this sweep was run
+with and without it (357 and 364 crossed, 1 and 4 comfort violations).
 Feasibility (is there a footprint-clear way at all, from the scenario's truth) is
 :func:`pipeline.evaluation.feasible.clear_path_exists`.
 """
@@ -138,10 +140,9 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: 5 crossed runs break a comfort limit "
-                   "(jerk 5.9–8.3 m/s³, 3 of them also 1.6–2.0 m/s²: 5 stops with the "
-                   "drives that only a harder stop ends before a person stepping into "
-                   "the path)")
+@pytest.mark.xfail(strict=True, reason="not met yet: 1 crossed run breaks a comfort limit "
+                   "(70051: jerk 7.8 m/s³, 2.0 m/s²: a stop with the drives that only a "
+                   "harder stop ends before a person stepping into the path)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
     them (acceleration, jerk, clearance, speed near the doorway)."""
@@ -152,8 +153,8 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 362 of the 481 runs "
-                   "in which a footprint-clear way exists (75.3 %, target 98 %); see the "
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 357 of the 481 runs "
+                   "in which a footprint-clear way exists (74.2 %, target 98 %); see the "
                    "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
     v = judge("default", sweep, GAINS.criteria)

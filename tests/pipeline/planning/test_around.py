@@ -10,6 +10,7 @@ import numpy as np
 
 from wheelchair_twin.pipeline.planning.around import (
     KINK_ACCEL,
+    KINK_JERK,
     REVERSE_LIMIT,
     SweptPlanner,
     kinked,
@@ -95,3 +96,28 @@ def test_a_replan_onto_a_sharp_turn_is_refused():
     calm = build_trajectory(np.vstack([start.h, nodes]), t0=16.0,
                             heading=math.atan2(-0.27, 0.3))
     assert not kinked(calm, 16.0)
+
+
+def test_a_replan_onto_a_close_zigzag_is_refused():
+    """The replan of seed 130128 (people sweep, seeds never run before the kink rules,
+    t = 17.4 s), entered by hand: the chair moves at 0.43 m/s down and to the right, the
+    planner's next nodes step left then right within 0.5 m. The new spline starts on the
+    old acceleration but bends at once, and h's acceleration swings by 0.5 m/s² in
+    0.05 s (the controller drew 5.2–6 m/s³ of jerk from it) though it never exceeds
+    the 1.5 m/s² of the acceleration rule: the jerk rule refuses it. The same nodes from
+    rest are not refused."""
+    start = DesiredState(17.4, np.array([0.96, -0.46]), np.array([0.15, -0.40]),
+                         np.array([0.20, 0.25]))
+    nodes = np.array([[0.96, -0.61], [0.91, -0.8], [1.0, -0.97], [1.1, -1.14], [1.21, -1.31],
+                      [1.32, -1.48], [1.42, -1.65], [1.53, -1.81], [1.64, -1.98],
+                      [1.75, -2.15], [1.86, -2.31], [2.05, -2.37], [2.22, -2.46],
+                      [2.37, -2.6], [2.51, -2.74], [2.66, -2.88], [2.8, -3.01]])
+    traj = build_trajectory(np.vstack([start.h, nodes]), t0=17.4, start=start)
+    ts = np.arange(17.4, 20.4, 0.05)
+    ddh = np.array([traj.state(float(t)).ddh for t in ts])
+    assert np.hypot(*ddh.T).max() < KINK_ACCEL  # not the acceleration rule's case
+    assert np.hypot(*np.diff(ddh, axis=0).T).max() / 0.05 > KINK_JERK
+    assert kinked(traj, 17.4)
+    calm = build_trajectory(np.vstack([start.h, nodes]), t0=17.4,
+                            heading=math.atan2(-0.40, 0.15))
+    assert not kinked(calm, 17.4)

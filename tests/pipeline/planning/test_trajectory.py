@@ -104,13 +104,13 @@ def test_positions_are_the_states_positions_exactly():
 def test_a_fast_replan_skips_a_node_it_cannot_turn_to():
     """A replan at 0.7 m/s whose first node lies 0.35 m ahead and 0.1–0.2 m to the side
     (the frontier planner's nodes are Δd = 0.2 m apart; seed 20034 of the people sweep
-    replanned so): the nodes the chair would reach within ``LEAD`` s are skipped, so the
+    replanned so): the nodes the chair would reach within ``lead`` s are skipped, so the
     lateral acceleration stays within ``a_lat``. Keeping the node, the start faster than
     the curvature's cap drove 1.4–2.4 m/s² sideways (measured before the rule)."""
-    from wheelchair_twin.pipeline.planning.trajectory import LEAD, DesiredState
+    from wheelchair_twin.pipeline.planning.trajectory import DesiredState
 
     lim = Limits()
-    assert LEAD * 0.7 > 0.4  # the node at 0.35–0.40 m is within the lead
+    assert lim.lead * 0.7 > 0.4  # the node at 0.35–0.40 m is within the lead
     for off in (0.1, 0.15, 0.2):
         start = DesiredState(0.0, np.zeros(2), np.array([0.7, 0.0]), np.zeros(2))
         pts = np.array([[0, 0], [0.35, -off], [0.9, -off - 0.05], [1.6, -off - 0.05],
@@ -119,3 +119,30 @@ def test_a_fast_replan_skips_a_node_it_cannot_turn_to():
         *_, alat = _kinematics(tr)
         assert alat.max() <= lim.a_lat
         np.testing.assert_allclose(tr.state(tr.t0 + tr.duration).h, pts[-1], atol=1e-6)
+
+
+def _curvature_jerk(traj):
+    """v³·|dκ/dσ| = v²·|dκ/dt| along ``traj``, κ from the sampled ḣ_d and ḧ_d (where h
+    moves at 2 cm/s or more: κ is undefined at rest)."""
+    _, _, dh, ddh, v, _, _ = _kinematics(traj)
+    kappa = (dh[:, 0] * ddh[:, 1] - dh[:, 1] * ddh[:, 0]) / np.maximum(v, 1e-9) ** 3
+    term = v**2 * np.abs(np.gradient(kappa, DT))
+    return term[v > 0.02]
+
+
+def test_the_jerk_of_changing_curvature_is_capped():
+    """Where the spline goes from straight into a curve, the normal acceleration v²κ
+    grows at v³·dκ/dσ; the cap ∛(j_lat/|dκ/dσ|) keeps that within ``j_lat`` (module
+    doc). Random node paths of seeds 100–129 (the check's bound was looked at on seeds
+    1–29); without the cap the same paths reach well over it (2.5 m/s³ on seeds 1–29),
+    so the assertion is not vacuous."""
+    lim, free = Limits(), Limits(j_lat=1e9)
+    worst = worst_free = 0.0
+    for seed in range(100, 130):
+        for pts in _paths(seed=seed):
+            worst = max(worst, _curvature_jerk(build_trajectory(
+                pts, lim, heading=0.0, slow_points=pts[-2:-1])).max())
+            worst_free = max(worst_free, _curvature_jerk(build_trajectory(
+                pts, free, heading=0.0, slow_points=pts[-2:-1])).max())
+    assert worst <= lim.j_lat
+    assert worst_free > 1.3 * lim.j_lat
