@@ -107,6 +107,25 @@ def test_format_example_in_the_gains_docstring_loads(tmp_path):
     assert gf.criteria.comfort.peak_jerk_mps3 == 5.0
 
 
+def test_trajectory_limits_of_a_gain_set_reach_the_loop(tmp_path):
+    """Every trajectory key of a gain set lands in its ``LoopConfig.limits``; what is left
+    out keeps the default of ``Limits``."""
+    from wheelchair_twin.pipeline.planning.trajectory import Limits
+    from wheelchair_twin.pipeline.sweeps.gains import load_gains
+
+    gf = load_gains(_write(tmp_path, """
+[gains.a]
+v_max = 0.7
+a_lat = 0.6
+j_lat = 3.0
+lead = 0.4
+[gains.b]
+"""))
+    a, b = (s.config.limits for s in gf.sets)
+    assert (a.v_max, a.a_lat, a.j_lat, a.lead) == (0.7, 0.6, 3.0, 0.4)
+    assert a.a_max == Limits().a_max and b == Limits()
+
+
 def test_success_over_feasible_leaves_out_the_rooms_with_no_way(tmp_path, capsys):
     """``success_over = "feasible"``: the doorway person of seed 9 stands where no
     footprint-clear way is left (pipeline.evaluation.feasible); seeds 8 and 10 have one.
