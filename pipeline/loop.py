@@ -459,7 +459,7 @@ class DoorCrossing:
             path = self._final_approach(scan, pose_h, door_g, normal_g, start, t)
         else:
             path = self.planner.plan(scan, pose_h, door_g, normal_g, start, t, self._known,
-                                     self._walkers)
+                                     self._walkers, self._waited(t))
         self.path = path
         self.plans.append(path)
         self._planned_door = door_g.copy()
@@ -482,10 +482,12 @@ class DoorCrossing:
                                 heading=pose_h[2],
                                 slow_points=slow_points(door_g, self._known.people))
         path.trajectory = traj
-        conflict = self.planner.test(path, t, pose_h[2], self._known)
+        conflict = self.planner.test(path, t, pose_h[2], self._known,
+                                     self.planner.spare(start, self._waited(t)))
         if not conflict.clear:
             self.planner.attempts = []
-            moves = self.planner.motions(scan, pose_h, door_g, n, start, t, self._known)
+            moves = self.planner.motions(scan, pose_h, door_g, n, start, t, self._known,
+                                         self._waited(t))
             if moves is not None:
                 return moves
             path.trajectory = None
@@ -493,6 +495,10 @@ class DoorCrossing:
             path.reason = ("a person in the doorway's way (final approach)" if conflict.person
                            else "doorway not clear (final approach)")
         return path
+
+    def _waited(self, t: float) -> float:
+        """s the chair has been blocked (0 while it tracks)."""
+        return 0.0 if self.blocked_since is None else t - self.blocked_since
 
     def _trajectory_conflict(self, traj, t: float, horizon: float) -> Conflict:
         """The swept-footprint test of ``traj`` from now for ``horizon`` seconds, from the

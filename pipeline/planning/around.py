@@ -29,6 +29,15 @@ until one passes:
    rest only its first 1.5 m driven need lie in what the laser sees, from a moving
    start all of it (:mod:`.lattice`).
 
+**Patience.** Every test adds the hysteresis margin ``Clearance.spare`` (5 cm) to the
+margins, so that a fresh plan does not fail the next period's test (the loop's own tests
+of the trajectory it tracks add none). A person standing for good near the doorway's
+axis can leave a way in that keeps the margins with less than that to spare; a chair in
+motion does not take it (a replan that fails the next test is a stop). A chair that has
+waited ``PATIENCE`` s at rest (:meth:`SweptPlanner.spare`) tests every candidate without
+the spare, the margins to walls and people kept, and candidate 5 searches ten times as
+many poses, every ``PATIENT_EVERY`` s.
+
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
 refuses a plan whose h accelerates by more than 1.5 m/s², or changes its acceleration
@@ -88,6 +97,12 @@ KINK_JERK = 5.0
 KINK_WINDOW = 3.0
 #: s between two searches of the chair's motions (candidate 5) after one found nothing
 LATTICE_EVERY = 1.0
+#: s a chair at rest has waited, blocked, before its plans are tested without
+#: ``Clearance.spare`` and candidate 5 searches ``PATIENT_EXPANSIONS`` poses instead of
+#: ``LatticeParams.max_expansions``, at most once every ``PATIENT_EVERY`` s (module doc)
+PATIENCE = 10.0
+PATIENT_EXPANSIONS = 100_000
+PATIENT_EVERY = 3.0
 #: most travel of the axle backwards along its heading in a plan (m): the laser sees only
 #: ahead, and a detour whose lane starts behind the chair drove one back 1 m blind
 REVERSE_LIMIT = 0.05
@@ -203,9 +218,11 @@ class SweptPlanner:
         self.lattice = LatticeParams(node_spacing=params.delta_d)
         self._lattice_at = -math.inf
 
-    def test(self, path: Path, t0: float, psi: float, obstacles: Obstacles) -> Conflict:
+    def test(self, path: Path, t0: float, psi: float, obstacles: Obstacles,
+             spare: float | None = None) -> Conflict:
         """The swept-footprint test of ``path``'s whole trajectory from ``t0``, the chair's
-        heading then being ``psi``, with the margins grown by ``clearance.spare``: people
+        heading then being ``psi``, with the margins grown by ``spare`` (default
+        ``clearance.spare``): people
         on every pose, static points on the poses the chair drives before it replans
         (:func:`.footprint.static_reach`; all of them with ``replan_beyond`` None). A
         kinked plan or one that reverses (module doc) fails at its first pose."""
@@ -217,13 +234,21 @@ class SweptPlanner:
             return Conflict(0, t0, -math.inf)
         reach = static_reach(poses, self.body, path.door, self.replan_beyond, self.last_band, ts)
         return first_conflict_until(poses, ts, self.body, obstacles, reach,
-                                    spare=self.clearance.spare)
+                                    spare=self.clearance.spare if spare is None else spare)
+
+    def spare(self, start: DesiredState | None, waited: float) -> float:
+        """The margin added to every margin when a plan from ``start`` is tested:
+        ``clearance.spare``, or none once the chair has waited ``PATIENCE`` s at rest
+        (module doc)."""
+        moving = start is not None and float(np.hypot(*start.dh)) > 0.05
+        return 0.0 if not moving and waited >= PATIENCE else self.clearance.spare
 
     def plan(self, scan: Scan, pose_h: np.ndarray, door: np.ndarray,
              door_normal: np.ndarray | None, start: DesiredState | None, t0: float,
-             obstacles: Obstacles, walkers: list[tuple[int, int]]) -> Path:
+             obstacles: Obstacles, walkers: list[tuple[int, int]], waited: float = 0.0) -> Path:
         """The first candidate (module doc) whose trajectory passes the test, or a
-        blocked path. ``walkers``: beam spans of the blobs of walking people."""
+        blocked path. ``walkers``: beam spans of the blobs of walking people; ``waited``:
+        s the chair has waited, blocked (candidate 5's patience)."""
         x, y, psi = (float(v) for v in pose_h)
         a = self.body.a
         c, s = math.cos(psi), math.sin(psi)
@@ -241,6 +266,7 @@ class SweptPlanner:
         self.attempts = []
         blocked: Path | None = None
         person = False
+        spare = self.spare(start, waited)
         for name, planner, sc in candidates:
             path = planner.plan(sc, pose_h, door, door_normal=door_normal, start=start, t0=t0,
                                 slow_points=slow_points(door, people)[1:])
@@ -248,7 +274,7 @@ class SweptPlanner:
                 self.attempts.append(Attempt(name, path, None))
                 blocked = blocked or path
                 continue
-            conflict = self.test(path, t0, psi, obstacles)
+            conflict = self.test(path, t0, psi, obstacles, spare)
             self.attempts.append(Attempt(name, path, conflict))
             if conflict.clear:
                 return path
@@ -256,13 +282,13 @@ class SweptPlanner:
             blocked = blocked or path
         for name, path in self._detours(pose_h, door, door_normal, start, t0, obstacles,
                                         blocked):
-            conflict = self.test(path, t0, psi, obstacles)
+            conflict = self.test(path, t0, psi, obstacles, spare)
             self.attempts.append(Attempt(name, path, conflict))
             if conflict.clear:
                 return path
             person = person or conflict.person
         path = self.motions(scan, pose_h, door, door_normal if door_normal is not None
-                            else blocked.normal, start, t0, obstacles)
+                            else blocked.normal, start, t0, obstacles, waited)
         if path is not None:
             return path
         out = Path(blocked.nodes, blocked.door_index, blocked.door, blocked.normal,
@@ -278,22 +304,28 @@ class SweptPlanner:
         return out
 
     def motions(self, scan: Scan, pose_h: np.ndarray, door: np.ndarray, normal: np.ndarray,
-                start: DesiredState | None, t0: float, obstacles: Obstacles) -> Path | None:
+                start: DesiredState | None, t0: float, obstacles: Obstacles,
+                waited: float = 0.0) -> Path | None:
         """Candidate 5 (module doc): a path of h from the chair's own motions that passes
-        the test, or None (none found, or searched less than ``LATTICE_EVERY`` s ago)."""
-        if t0 - self._lattice_at < LATTICE_EVERY:
+        the test, or None (none found, or searched less than ``LATTICE_EVERY`` s ago,
+        ``PATIENT_EVERY`` s once the chair has ``waited`` ``PATIENCE`` s at rest)."""
+        moving = start is not None and float(np.hypot(*start.dh)) > 0.05
+        patient = not moving and waited >= PATIENCE
+        if t0 - self._lattice_at < (PATIENT_EVERY if patient else LATTICE_EVERY):
             return None
         a = self.body.a
         x, y, psi = (float(v) for v in pose_h)
         axle = np.array([x - a * math.cos(psi), y - a * math.sin(psi), psi])
         door = np.asarray(door, float)
         n = np.asarray(normal, float) / math.hypot(*normal)
-        moving = start is not None and float(np.hypot(*start.dh)) > 0.05
         # a chair in motion keeps the whole way in view (``commit`` inf): replans from a
         # moving start into motions that ran on where the laser had not looked swung
         # the commanded speed by 0.5 m/s from one period to the next
         params = replace(self.lattice, commit=math.inf) if moving else self.lattice
-        poses = search(axle, door, n, self.body, obstacles, t0, self.clearance.spare,
+        spare = self.spare(start, waited)
+        if patient:
+            params = replace(params, max_expansions=PATIENT_EXPANSIONS)
+        poses = search(axle, door, n, self.body, obstacles, t0, spare,
                        params, View.of(scan, axle), turn_first=not moving)
         if poses is None or len(poses) < 2:
             self._lattice_at = t0
@@ -310,8 +342,9 @@ class SweptPlanner:
                                 slow_points=slow_points(door, obstacles.people))
         path = Path(nodes, int(np.argmin(np.hypot(*(nodes - door).T))), door.copy(), n,
                     trajectory=traj)
-        conflict = self.test(path, t0, psi, obstacles)
-        self.attempts.append(Attempt("own motions", path, conflict))
+        conflict = self.test(path, t0, psi, obstacles, spare)
+        self.attempts.append(Attempt("own motions, patient" if patient else "own motions",
+                                     path, conflict))
         if conflict.clear:
             return path
         self._lattice_at = t0

@@ -121,3 +121,53 @@ def test_a_replan_onto_a_close_zigzag_is_refused():
     calm = build_trajectory(np.vstack([start.h, nodes]), t0=17.4,
                             heading=math.atan2(-0.40, 0.15))
     assert not kinked(calm, 17.4)
+
+
+def test_a_chair_that_has_waited_takes_a_way_that_keeps_the_margins_but_not_the_spare():
+    """Candidate 5 at rest, a person standing 1.4 m before the doorway and 0.2 m off its
+    axis (the lattice tests' room, walls from an analytic scan): a slanted way in keeps
+    every margin but not the 5 cm of hysteresis ``Clearance.spare`` adds. Before the chair
+    has waited ``PATIENCE`` s candidate 5 finds nothing; after, it plans that way, every
+    pose of its trajectory keeps the margins, and it ends beyond the doorway. Not
+    searched more often than every ``PATIENT_EVERY`` s."""
+    from synthetic_scan import scan_from
+
+    from wheelchair_twin.pipeline.planning.around import PATIENCE, PATIENT_EVERY
+    from wheelchair_twin.pipeline.planning.footprint import first_conflict
+    from wheelchair_twin.pipeline.planning.lattice import search
+
+    half = 0.45
+    segs = [((-2.5, 3.0), (-half, 3.0)), ((half, 3.0), (2.5, 3.0)),
+            ((-half, 3.0), (-half, 3.12)), ((half, 3.0), (half, 3.12)),
+            ((-2.5, -1.0), (-2.5, 5.0)), ((2.5, -1.0), (2.5, 5.0))]
+    xs = np.concatenate([np.arange(-2.5, -half + 1e-9, 0.03), np.arange(half, 2.5, 0.03)])
+    ys = np.arange(-1.0, 5.0, 0.03)
+    pts = np.vstack([np.column_stack((xs, np.full_like(xs, y))) for y in (3.0, 3.12)]
+                    + [np.column_stack((np.full_like(ys, x), ys)) for x in (-2.5, 2.5)])
+    person = (0.2, 1.6)
+    cl = Clearance()
+    obs = Obstacles(pts, people=np.array([[*person, 0.0, 0.0, 0.25, 0.05]]),
+                    person_margin=cl.person)
+    obs.static_margins(DOOR, cl, 0.7, NORMAL, (1.0, 1.0))
+    start = np.array([0.0, 0.0, math.pi / 2])
+    pose_h = np.array([0.0, BODY.a, math.pi / 2])
+    scan = scan_from(pose_h, segs, [(person, 0.25)], a=BODY.a)
+    # the way exists with the margins alone, not with the spare on top
+    assert search(start, DOOR, NORMAL, BODY, obs, 0.0, spare=cl.spare) is None
+    assert search(start, DOOR, NORMAL, BODY, obs, 0.0, spare=0.0) is not None
+
+    planner = SweptPlanner(PlannerParams(), Limits(), BODY, cl)
+    assert planner.motions(scan, pose_h, DOOR, NORMAL, None, 0.0, obs,
+                           waited=PATIENCE - 0.5) is None
+    assert planner.motions(scan, pose_h, DOOR, NORMAL, None, 1.5, obs,
+                           waited=PATIENCE + 1.0) is None  # searched 1.5 s ago
+    path = planner.motions(scan, pose_h, DOOR, NORMAL, None, PATIENT_EVERY, obs,
+                           waited=PATIENCE + 1.0)
+    assert path is not None and planner.attempts[-1].name == "own motions, patient"
+    traj = path.trajectory
+    poses, ts = trajectory_poses(traj, traj.t0, traj.t0 + traj.duration, math.pi / 2, BODY)
+    assert first_conflict(poses, ts, BODY, obs).clear
+    assert not first_conflict(poses, ts, BODY, obs, spare=cl.spare).clear
+    c, s = math.cos(poses[-1, 2]), math.sin(poses[-1, 2])
+    rear = poses[-1, :2] - BODY.rear * np.array([c, s])
+    assert rear[1] - BODY.half * abs(c) > 3.0 + 0.2
