@@ -93,6 +93,20 @@ def test_a_back_off_does_not_turn_into_a_person_standing_unseen_beside_the_chair
     assert not _person_contacts(m.contacts), m.contacts
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [20186, 20190])
+def test_a_chair_that_has_waited_takes_a_way_with_less_to_spare(seed):
+    """Two tuning runs (20000–20199) in which people stand for good near the doorway and
+    a way in keeps the margins with less than the test's 5 cm hysteresis to spare (1.9
+    and 1.4 cm): both waited out the 30 s ``blocked_timeout`` before. Once the chair has
+    waited ``planning.around.PATIENCE`` s at rest it tests its plans without the spare
+    (20186: the straight final approach; 20190: its own motions, then the final
+    approach) and crosses, touching no one."""
+    m = run_scenario(DIST.scenario(seed), seed=seed, config=GAINS.sets[0].config).metrics
+    assert m.crossed and not m.contacts, m.contacts
+    assert m.min_person_clearance_m > 0.1
+
+
 @pytest.fixture(scope="module")
 def sweep() -> list[dict]:
     """The 500 held-out runs with 0–3 people (default gains), each row with ``feasible``."""
