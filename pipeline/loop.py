@@ -52,7 +52,9 @@ and the encoders, nothing else (paper Fig. 1). Its phases:
             into what the laser sees (inside a doorway: the jambs). Give up after
             ``blocked_timeout`` s. The blockage clock runs on through short bursts of
             tracking: only ``unblocked_after`` s of uninterrupted tracking reset it (a chair stuck
-            against a wall alternates track and wait);
+            against a wall alternates track and wait), and tracking a ``patient`` plan
+            (one that a chair which had waited took with less to spare,
+            :mod:`planning.around`) resets it not at all;
 ``done``    the trajectory ended behind the doorway and the chair stopped (or the
             search found no doorway, or the blockage outlasted ``blocked_timeout``).
 
@@ -374,9 +376,10 @@ class DoorCrossing:
             return self._wait(t, reason, scan)
         if self.phase != Phase.TRACK:
             self._tracking_since = t
-        if t - self._tracking_since >= cfg.unblocked_after:
+        if t - self._tracking_since >= cfg.unblocked_after and not self.path.patient:
             # tracked long enough: the blockage is over (brief bursts of tracking between
-            # stops, e.g. nosing into a corner again and again, do not reset the clock)
+            # stops, e.g. nosing into a corner again and again, do not reset the clock;
+            # nor does a patient plan: planning.around)
             self.blocked_since = None
             self._backed = 0.0
         self.phase = Phase.TRACK
@@ -482,8 +485,9 @@ class DoorCrossing:
                                 heading=pose_h[2],
                                 slow_points=slow_points(door_g, self._known.people))
         path.trajectory = traj
-        conflict = self.planner.test(path, t, pose_h[2], self._known,
-                                     self.planner.spare(start, self._waited(t)))
+        spare = self.planner.spare(start, self._waited(t))
+        conflict = self.planner.test(path, t, pose_h[2], self._known, spare)
+        path.patient = conflict.clear and spare == 0.0
         if not conflict.clear:
             self.planner.attempts = []
             moves = self.planner.motions(scan, pose_h, door_g, n, start, t, self._known,

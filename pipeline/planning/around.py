@@ -36,7 +36,9 @@ axis can leave a way in that keeps the margins with less than that to spare; a c
 motion does not take it (a replan that fails the next test is a stop). A chair that has
 waited ``PATIENCE`` s at rest (:meth:`SweptPlanner.spare`) tests every candidate without
 the spare, the margins to walls and people kept, and candidate 5 searches ten times as
-many poses, every ``PATIENT_EVERY`` s.
+many poses, every ``PATIENT_EVERY`` s. Such a plan is marked ``patient``: the loop's
+clock of the blockage runs on while the chair follows it (a marginal way that leads to
+another stop is the same blockage, and ``blocked_timeout`` still ends it).
 
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
@@ -277,6 +279,7 @@ class SweptPlanner:
             conflict = self.test(path, t0, psi, obstacles, spare)
             self.attempts.append(Attempt(name, path, conflict))
             if conflict.clear:
+                path.patient = spare == 0.0
                 return path
             person = person or conflict.person
             blocked = blocked or path
@@ -285,6 +288,7 @@ class SweptPlanner:
             conflict = self.test(path, t0, psi, obstacles, spare)
             self.attempts.append(Attempt(name, path, conflict))
             if conflict.clear:
+                path.patient = spare == 0.0
                 return path
             person = person or conflict.person
         path = self.motions(scan, pose_h, door, door_normal if door_normal is not None
@@ -346,6 +350,7 @@ class SweptPlanner:
         self.attempts.append(Attempt("own motions, patient" if patient else "own motions",
                                      path, conflict))
         if conflict.clear:
+            path.patient = spare == 0.0
             return path
         self._lattice_at = t0
         return None

@@ -105,6 +105,8 @@ class Path:
         reason: why blocked ("" otherwise).
         trajectory: the time-parametrised spline (None when blocked).
         frontier_nodes: (m, 2) the frontier nodes in generation order (from the door back).
+        patient: tested without the hysteresis spare, by a chair that had waited
+            (:mod:`.around`, patience): its move does not end the blockage.
     """
 
     nodes: np.ndarray
@@ -115,6 +117,7 @@ class Path:
     reason: str = ""
     trajectory: Trajectory | None = None
     frontier_nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    patient: bool = False
 
     def reached_first_node(self, h: np.ndarray, tol: float = 0.2) -> bool:
         """True when h is within ``tol`` of the node nearest the chair (replan then)."""

@@ -164,6 +164,7 @@ def test_a_chair_that_has_waited_takes_a_way_that_keeps_the_margins_but_not_the_
     path = planner.motions(scan, pose_h, DOOR, NORMAL, None, PATIENT_EVERY, obs,
                            waited=PATIENCE + 1.0)
     assert path is not None and planner.attempts[-1].name == "own motions, patient"
+    assert path.patient  # the loop's blockage clock runs on while the chair follows it
     traj = path.trajectory
     poses, ts = trajectory_poses(traj, traj.t0, traj.t0 + traj.duration, math.pi / 2, BODY)
     assert first_conflict(poses, ts, BODY, obs).clear
