@@ -487,8 +487,9 @@ class DoorCrossing:
         path.trajectory = traj
         spare = self.planner.spare(start, self._waited(t))
         conflict = self.planner.test(path, t, pose_h[2], self._known, spare)
-        path.patient = conflict.clear and spare == 0.0
-        if not conflict.clear:
+        if conflict.clear:
+            self.planner.mark_patient(path, t, pose_h[2], self._known, spare)
+        else:
             self.planner.attempts = []
             moves = self.planner.motions(scan, pose_h, door_g, n, start, t, self._known,
                                          self._waited(t))

@@ -36,9 +36,11 @@ axis can leave a way in that keeps the margins with less than that to spare; a c
 motion does not take it (a replan that fails the next test is a stop). A chair that has
 waited ``PATIENCE`` s at rest (:meth:`SweptPlanner.spare`) tests every candidate without
 the spare, the margins to walls and people kept, and candidate 5 searches ten times as
-many poses, every ``PATIENT_EVERY`` s. Such a plan is marked ``patient``: the loop's
-clock of the blockage runs on while the chair follows it (a marginal way that leads to
-another stop is the same blockage, and ``blocked_timeout`` still ends it).
+many poses, every ``PATIENT_EVERY`` s. A plan that passes so and fails with the spare
+is marked ``patient``: the loop's clock of the blockage runs on while the chair follows
+it (a marginal way that leads to another stop is the same blockage, and
+``blocked_timeout`` still ends it); one that passes with the spare too ends the blockage
+as every plan does.
 
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
@@ -245,6 +247,14 @@ class SweptPlanner:
         moving = start is not None and float(np.hypot(*start.dh)) > 0.05
         return 0.0 if not moving and waited >= PATIENCE else self.clearance.spare
 
+    def mark_patient(self, path: Path, t0: float, psi: float, obstacles: Obstacles,
+                     spare: float) -> Path:
+        """``path`` (which passed the test with ``spare``), marked ``patient`` when it
+        passed without the hysteresis spare and fails with it (module doc)."""
+        path.patient = spare < self.clearance.spare and not self.test(path, t0, psi,
+                                                                      obstacles).clear
+        return path
+
     def plan(self, scan: Scan, pose_h: np.ndarray, door: np.ndarray,
              door_normal: np.ndarray | None, start: DesiredState | None, t0: float,
              obstacles: Obstacles, walkers: list[tuple[int, int]], waited: float = 0.0) -> Path:
@@ -279,8 +289,7 @@ class SweptPlanner:
             conflict = self.test(path, t0, psi, obstacles, spare)
             self.attempts.append(Attempt(name, path, conflict))
             if conflict.clear:
-                path.patient = spare == 0.0
-                return path
+                return self.mark_patient(path, t0, psi, obstacles, spare)
             person = person or conflict.person
             blocked = blocked or path
         for name, path in self._detours(pose_h, door, door_normal, start, t0, obstacles,
@@ -288,8 +297,7 @@ class SweptPlanner:
             conflict = self.test(path, t0, psi, obstacles, spare)
             self.attempts.append(Attempt(name, path, conflict))
             if conflict.clear:
-                path.patient = spare == 0.0
-                return path
+                return self.mark_patient(path, t0, psi, obstacles, spare)
             person = person or conflict.person
         path = self.motions(scan, pose_h, door, door_normal if door_normal is not None
                             else blocked.normal, start, t0, obstacles, waited)
@@ -350,8 +358,7 @@ class SweptPlanner:
         self.attempts.append(Attempt("own motions, patient" if patient else "own motions",
                                      path, conflict))
         if conflict.clear:
-            path.patient = spare == 0.0
-            return path
+            return self.mark_patient(path, t0, psi, obstacles, spare)
         self._lattice_at = t0
         return None
 
