@@ -502,7 +502,7 @@ class DoorCrossing:
         return path
 
     def _waited(self, t: float) -> float:
-        """s the chair has been blocked (0 while it tracks)."""
+        """s since the current blockage began (0 when there is none)."""
         return 0.0 if self.blocked_since is None else t - self.blocked_since
 
     def _trajectory_conflict(self, traj, t: float, horizon: float) -> Conflict:

@@ -260,7 +260,7 @@ class SweptPlanner:
              obstacles: Obstacles, walkers: list[tuple[int, int]], waited: float = 0.0) -> Path:
         """The first candidate (module doc) whose trajectory passes the test, or a
         blocked path. ``walkers``: beam spans of the blobs of walking people; ``waited``:
-        s the chair has waited, blocked (candidate 5's patience)."""
+        s the chair has been blocked (patience, module doc)."""
         x, y, psi = (float(v) for v in pose_h)
         a = self.body.a
         c, s = math.cos(psi), math.sin(psi)

@@ -105,8 +105,9 @@ class Path:
         reason: why blocked ("" otherwise).
         trajectory: the time-parametrised spline (None when blocked).
         frontier_nodes: (m, 2) the frontier nodes in generation order (from the door back).
-        patient: tested without the hysteresis spare, by a chair that had waited
-            (:mod:`.around`, patience): its move does not end the blockage.
+        patient: passes the swept-footprint test only without its hysteresis spare, as
+            a chair that has waited tests (:mod:`.around`, patience): following it
+            does not end the blockage.
     """
 
     nodes: np.ndarray

@@ -12,7 +12,8 @@ moving start too: 70416, 70330, 70141), and its comfort violations' traces (with
 20000–20199 and 90000–90199) when the stop with the drives was made jerk-limited, so it is
 no longer untouched (that change was then run once on the unseen 110000–110199); the
 cap on the jerk of changing curvature (``Limits.j_lat``) was kept after this sweep was run
-with and without it (357 and 364 crossed, 1 and 4 comfort violations).
+with and without it (357 and 364 crossed, 1 and 4 comfort violations); the waiting chair's
+patience (``planning.around.PATIENCE``) was built on 20000–20199 and run once here.
 Feasibility (is there a footprint-clear way at all, from the scenario's truth) is
 :func:`pipeline.evaluation.feasible.clear_path_exists`.
 """
