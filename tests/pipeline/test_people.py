@@ -155,9 +155,10 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: 1 crossed run breaks a comfort limit "
+@pytest.mark.xfail(strict=True, reason="not met yet: 2 crossed runs break a comfort limit "
                    "(70051: jerk 7.8 m/s³, 2.0 m/s²: a stop with the drives that only a "
-                   "harder stop ends before a person stepping into the path)")
+                   "harder stop ends before a person stepping into the path; 70138: "
+                   "1.4 cm from a person, before its patient plan)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
     them (acceleration, jerk, clearance, speed near the doorway)."""
@@ -168,8 +169,8 @@ def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 357 of the 481 runs "
-                   "in which a footprint-clear way exists (74.2 %, target 98 %); see the "
+@pytest.mark.xfail(strict=True, reason="not met yet: the chair crosses 379 of the 481 runs "
+                   "in which a footprint-clear way exists (78.8 %, target 98 %); see the "
                    "closing note of issue 13 for the figures")
 def test_500_random_runs_with_people_cross_where_a_way_exists(sweep):
     v = judge("default", sweep, GAINS.criteria)
