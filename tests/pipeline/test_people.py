@@ -157,8 +157,8 @@ def test_500_random_runs_with_people_touch_no_one(sweep):
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="not met yet: 2 crossed runs break a comfort limit "
                    "(70051: jerk 7.8 m/s³, 2.0 m/s²: a stop with the drives that only a "
-                   "harder stop ends before a person stepping into the path; 70138: a "
-                   "walker passed 1.4 cm from the chair standing in its search)")
+                   "harder stop ends before a person stepping into the path; 70138: the "
+                   "search's turn in place swept a corner 1.4 cm from a person)")
 def test_500_random_runs_with_people_keep_the_comfort_limits(sweep):
     """Every limit of the file's ``[criteria]`` in every crossed run, as validate judges
     them (acceleration, jerk, clearance, speed near the doorway)."""
