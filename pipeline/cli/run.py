@@ -96,21 +96,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_run)
 
 
-def build_config(args: argparse.Namespace):
+def chosen_set(args: argparse.Namespace):
+    """The gain set of ``--gains`` that ``--gain-set`` names (default: the file's first),
+    or None without ``--gains``."""
+    if not args.gains:
+        return None
+    from wheelchair_twin.pipeline.sweeps.gains import load_gains
+
+    gf = load_gains(args.gains, "--gains")
+    names = [s.name for s in gf.sets]
+    if args.gain_set and args.gain_set not in names:
+        raise InputError("<argument>", "--gain-set", f"no gain set {args.gain_set!r} in "
+                         f"{args.gains}; it has {', '.join(names)}")
+    return next(s for s in gf.sets if s.name == (args.gain_set or names[0]))
+
+
+def build_config(args: argparse.Namespace, chosen=None):
+    """The loop's config: the chosen gain set's (:func:`chosen_set`) or the defaults, with
+    ``--localization`` and ``--no-adapt``."""
     from wheelchair_twin.pipeline.loop import LoopConfig
 
-    if args.gains:
-        from wheelchair_twin.pipeline.sweeps.gains import load_gains
-
-        gf = load_gains(args.gains, "--gains")
-        names = [s.name for s in gf.sets]
-        if args.gain_set and args.gain_set not in names:
-            raise InputError("<argument>", "--gain-set", f"no gain set {args.gain_set!r} in "
-                             f"{args.gains}; it has {', '.join(names)}")
-        chosen = next(s for s in gf.sets if s.name == (args.gain_set or names[0]))
-        cfg = chosen.config
-    else:
-        cfg = LoopConfig()
+    cfg = chosen.config if chosen is not None else LoopConfig()
     cfg.localization = args.localization or "slam"
     if args.no_adapt:
         cfg.adapt = False
@@ -165,16 +171,23 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.gain_set is not None and args.gains is None:
         raise InputError("<argument>", "--gain-set", "needs --gains FILE")
     policy = None
-    if args.policy is not None:
+    chosen = None if args.policy is not None else chosen_set(args)
+    if args.policy is not None or (chosen is not None and chosen.policy is not None):
         from wheelchair_twin.pipeline.policy import load_policy
 
+        # a gain set with ``policy =`` runs that controller, as validate runs it
+        given = "--policy" if chosen is None else \
+            f"--gain-set {chosen.name!r} of {args.gains} (a policy set)"
         for attr, flag in PIPELINE_OPTIONS:
+            if chosen is not None and attr in ("gains", "gain_set"):
+                continue
             if getattr(args, attr, None):
                 raise InputError("<argument>", flag, "sets up the paper's pipeline (or "
-                                 "draws its beliefs); not with --policy")
-        policy = load_policy(args.policy, "--policy")
+                                 f"draws its beliefs); not with {given}")
+        policy = load_policy(args.policy, "--policy") if chosen is None else \
+            load_policy(chosen.policy, f"gains.{chosen.name}.policy", str(args.gains))
     sc = load_scenario(args, preflight=True)
-    cfg = build_config(args) if policy is None else None
+    cfg = build_config(args, chosen) if policy is None else None
     from wheelchair_twin.pipeline.cli.view import run_view
     from wheelchair_twin.pipeline.warmup import warm_up
 

@@ -45,7 +45,8 @@ as every plan does.
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
 refuses a plan whose h accelerates by more than 1.5 m/s², or changes its acceleration
-faster than 5 m/s³, in its first 3 s (:func:`kinked`: a replan from a moving state into
+faster than 5 m/s³, in its first 3 s (the comfort limits of the criteria, ``Limits.kink_*``;
+:func:`kinked`: a replan from a moving state into
 nodes that fold back, turn sharply or zigzag close ahead) and one that
 drives the chair backwards by more than 5 cm (:func:`reverse_travel`: the laser sees
 only ahead).
@@ -87,17 +88,15 @@ WALKING = 0.25
 #: added to the person margin when a person is drawn into the scan (m): the chair's body
 #: cuts inside the curves of h's path
 GROW = 0.05
-#: most acceleration of h (m/s²) in the first ``KINK_WINDOW`` s of a plan, the comfort
-#: limit on the chair's (``pipeline.evaluation.comfort``): a replan from the desired state
-#: into nodes that fold back or turn sharply makes a kink the time law cannot slow for
-#: (17 m/s² seen), and the controller answers it with a reverse command (9 m/s³ of jerk;
-#: a 63° turn within 0.4 m at 0.4 m/s asked 1.9 m/s² and drew 6.7 m/s³)
-KINK_ACCEL = 1.5
-#: most jerk of h (m/s³) in that window, the comfort limit on the chair's jerk: a replan
-#: starts on the acceleration it leaves, but not on its rate of change, and nodes that
-#: zigzag close ahead swing the acceleration at once (0.8 m/s² in 0.1 s at 0.42 m/s, and
-#: the controller drew 5.2–6 m/s³ from it); the time law's caps cannot slow a start
-KINK_JERK = 5.0
+#: s at the start of a plan in which h's acceleration and its rate of change are held to
+#: ``Limits.kink_accel`` and ``Limits.kink_jerk``, the comfort limits on the chair's
+#: (:func:`kinked`): a replan from the desired state into nodes that fold back or turn
+#: sharply makes a kink the time law cannot slow for (17 m/s² seen), and the controller
+#: answers it with a reverse command (9 m/s³ of jerk; a 63° turn within 0.4 m at 0.4 m/s
+#: asked 1.9 m/s² and drew 6.7 m/s³); a replan starts on the acceleration it leaves, but
+#: not on its rate of change, and nodes that zigzag close ahead swing the acceleration at
+#: once (0.8 m/s² in 0.1 s at 0.42 m/s, and the controller drew 5.2–6 m/s³ from it); the
+#: time law's caps cannot slow a start
 KINK_WINDOW = 3.0
 #: s between two searches of the chair's motions (candidate 5) after one found nothing
 LATTICE_EVERY = 1.0
@@ -112,17 +111,17 @@ PATIENT_EVERY = 3.0
 REVERSE_LIMIT = 0.05
 
 
-def kinked(traj, t0: float) -> bool:
-    """Does h accelerate by more than :data:`KINK_ACCEL`, or its acceleration change
-    faster than :data:`KINK_JERK`, in the first :data:`KINK_WINDOW` s of ``traj``
+def kinked(traj, t0: float, limits: Limits) -> bool:
+    """Does h accelerate by more than ``limits.kink_accel``, or its acceleration change
+    faster than ``limits.kink_jerk``, in the first :data:`KINK_WINDOW` s of ``traj``
     (sampled every 0.05 s, the jerk as the difference of neighbouring samples)? Such a
     plan is not taken."""
     step = 0.05
     ts = np.arange(t0, min(t0 + KINK_WINDOW, traj.t0 + traj.duration) + 1e-9, step)
     ddh = np.array([traj.state(float(t)).ddh for t in ts]).reshape(-1, 2)
-    if np.hypot(*ddh.T).max(initial=0.0) > KINK_ACCEL:
+    if np.hypot(*ddh.T).max(initial=0.0) > limits.kink_accel:
         return True
-    return bool(np.hypot(*np.diff(ddh, axis=0).T).max(initial=0.0) > KINK_JERK * step)
+    return bool(np.hypot(*np.diff(ddh, axis=0).T).max(initial=0.0) > limits.kink_jerk * step)
 
 
 def slow_points(door: np.ndarray, people: np.ndarray) -> np.ndarray:
@@ -231,7 +230,7 @@ class SweptPlanner:
         (:func:`.footprint.static_reach`; all of them with ``replan_beyond`` None). A
         kinked plan or one that reverses (module doc) fails at its first pose."""
         traj = path.trajectory
-        if kinked(traj, t0):
+        if kinked(traj, t0, self.limits):
             return Conflict(0, t0, -math.inf)
         poses, ts = trajectory_poses(traj, t0, traj.t0 + traj.duration, psi, self.body)
         if reverse_travel(poses) > REVERSE_LIMIT:

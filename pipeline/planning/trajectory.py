@@ -97,6 +97,12 @@ class Limits:
             of the trajectory it leaves (m/s).
         dt: time grid of the time law (s).
         ds: arc-length grid of the cap (m).
+        kink_accel: a plan whose h accelerates by more than this in its first
+            ``KINK_WINDOW`` s is refused (m/s²; ``pipeline.planning.around.kinked``).
+        kink_jerk: one whose h's acceleration changes faster than this there is refused
+            (m/s³). Both are the comfort limits a run is judged by; ``load_gains`` sets
+            them from the file's ``[criteria]`` (``peak_accel_mps2``, ``peak_jerk_mps3``),
+            whose defaults these are.
     """
 
     v_max: float = 0.8
@@ -113,6 +119,8 @@ class Limits:
     curvature_from: float = 0.05
     dt: float = 0.01
     ds: float = 0.01
+    kink_accel: float = 1.5
+    kink_jerk: float = 5.0
 
 
 @dataclass(frozen=True)

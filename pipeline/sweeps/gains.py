@@ -54,7 +54,8 @@ rotate = 0.0
 thick_walls = 0.0
 second_door = 0.0
 
-[criteria]               # pass criteria (pipeline.evaluation.comfort.ComfortLimits + success)
+[criteria]               # pass criteria (pipeline.evaluation.comfort.ComfortLimits + success);
+                         #   peak_accel and peak_jerk also bound every plan's start
 success_rate = 0.98
 success_over = "all"     # or "feasible": over the runs in which a footprint-clear way exists
 collisions = 0
@@ -205,9 +206,11 @@ CRITERIA = Table(default={}, fields={
     "collisions": Number(lo=0, hi=10**9, integer=True, default=0,
                          doc="runs with any contact allowed"),
     "peak_accel_mps2": Number(lo=0.0, hi=20.0, lo_open=True, unit="m/s²", default=1.5,
-                              doc="peak linear acceleration of every crossed run"),
+                              doc="peak linear acceleration of every crossed run; also "
+                              "the most a plan's h may accelerate in its first 3 s"),
     "peak_jerk_mps3": Number(lo=0.0, hi=1000.0, lo_open=True, unit="m/s³", default=5.0,
-                             doc="peak linear jerk"),
+                             doc="peak linear jerk; also the fastest a plan's h may "
+                             "change its acceleration in its first 3 s"),
     "min_clearance_m": Number(lo=0.0, hi=1.0, unit="m", default=0.02,
                               doc="closest approach to walls, jambs, people"),
     "max_speed_near_door_mps": Number(lo=0.0, hi=5.0, lo_open=True, unit="m/s", default=0.6,
@@ -382,11 +385,17 @@ def load_gains(path: str | Path, field: str = "") -> GainsFile:
     v = GAINS_FILE.check(doc, src)
     cl = v["clearance"]
     margins = Clearance(person=cl["person_m"], wall=cl["wall_m"], jamb=cl["jamb_m"])
-    sets = [GainSet(s.name, dataclasses.replace(s.config, clearance=margins))
-            for s in (gain_set(src, name, d) for name, d in doc["gains"].items())]
     c = v["criteria"]
     comfort = ComfortLimits(**{k: c[k] for k in (f.name for f in
                                                   dataclasses.fields(ComfortLimits))})
+    # the planner refuses a plan whose start would break the comfort limits a run is
+    # judged by (Limits.kink_accel, kink_jerk): the file's, not their defaults
+    sets = [GainSet(s.name, dataclasses.replace(
+                s.config, clearance=margins,
+                limits=dataclasses.replace(s.config.limits,
+                                           kink_accel=comfort.peak_accel_mps2,
+                                           kink_jerk=comfort.peak_jerk_mps3)), s.policy)
+            for s in (gain_set(src, name, d) for name, d in doc["gains"].items())]
     dist = ScenarioDistribution(**v["scenarios"])
     return GainsFile(src, sets, dist, Criteria(c["success_rate"], c["collisions"], comfort,
                                                c["success_over"]), v["runs"])

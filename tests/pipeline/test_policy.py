@@ -104,7 +104,9 @@ def test_validate_a_policy_given_on_the_command_line(tmp_path, capsys):
 
 def test_validate_a_policy_set_of_a_gains_file_in_worker_processes(tmp_path):
     """``policy = "file.py:Class"`` relative to the gains file; the runs go to two pool
-    workers (the task carries the policy as text) and give the rows of a serial run."""
+    workers (the task carries the policy as text) and give the rows of a serial run. They
+    are the policy's runs (no θ̂), not the paper pipeline's: ``load_gains`` once rebuilt
+    every set with its margins and dropped its policy."""
     shutil.copy(POLICIES, tmp_path / "my_policy.py")
     gains = tmp_path / "g.toml"
     gains.write_text(GAINS.format(spec="my_policy.py:StraightThenStop"))
@@ -116,6 +118,26 @@ def test_validate_a_policy_set_of_a_gains_file_in_worker_processes(tmp_path):
     pooled, serial = docs
     assert pooled["workers"] == 2 and pooled["runs"] == serial["runs"]
     assert all(r["error"] is None for r in pooled["runs"])
+    assert all(r["theta_hat"] == [] for r in pooled["runs"])
+
+
+def test_run_with_a_policy_set_of_a_gains_file_runs_that_policy(tmp_path, capsys):
+    """``run --gains FILE --gain-set NAME`` where the set has ``policy =``: the policy's
+    run, as validate runs it (it ran the paper's pipeline with default gains), and the
+    pipeline's own options refused naming the set."""
+    shutil.copy(POLICIES, tmp_path / "my_policy.py")
+    gains = tmp_path / "g.toml"
+    gains.write_text(GAINS.format(spec="my_policy.py:StraightThenStop") + "[gains.other]\n")
+    out = tmp_path / "m.json"
+    assert main(["run", "door-middle", "--gains", str(gains), "--gain-set", "mine",
+                 "--json", str(out), "--seed", "0"]) == 0
+    assert "StraightThenStop" in capsys.readouterr().out
+    ref = run_scenario(load("door-middle"), seed=0, policy=StraightThenStop())
+    assert json.loads(out.read_text()) == _json(ref.metrics)
+    assert main(["run", "door-middle", "--gains", str(gains), "--gain-set", "mine",
+                 "--no-adapt"]) == 2
+    err = capsys.readouterr().err
+    assert "--no-adapt" in err and "'mine'" in err and "Traceback" not in err
 
 
 @pytest.mark.parametrize(("spec", "says"), [

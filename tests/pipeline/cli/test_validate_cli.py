@@ -126,6 +126,41 @@ lead = 0.4
     assert a.a_max == Limits().a_max and b == Limits()
 
 
+def test_the_criteria_comfort_limits_bound_every_plans_start(tmp_path):
+    """A plan is refused when its start would break the comfort limits the file judges a
+    run by (``Limits.kink_*``, ``pipeline.planning.around.kinked``): they come from
+    ``[criteria]``, for every set, and their defaults are the criteria's. The calm
+    start of the 130128 replan (test_around) passes the default 5 m/s³ and is refused
+    by a file that allows 1 m/s³."""
+    import math
+
+    import numpy as np
+
+    from wheelchair_twin.pipeline.evaluation.comfort import ComfortLimits
+    from wheelchair_twin.pipeline.planning.around import kinked
+    from wheelchair_twin.pipeline.planning.trajectory import Limits, build_trajectory
+    from wheelchair_twin.pipeline.sweeps.gains import load_gains
+
+    assert (Limits().kink_accel, Limits().kink_jerk) == (ComfortLimits().peak_accel_mps2,
+                                                         ComfortLimits().peak_jerk_mps3)
+    strict = load_gains(_write(tmp_path, """
+[gains.a]
+v_max = 0.7
+[gains.b]
+[criteria]
+peak_accel_mps2 = 1.2
+peak_jerk_mps3 = 1.0
+"""))
+    for s in strict.sets:
+        assert (s.config.limits.kink_accel, s.config.limits.kink_jerk) == (1.2, 1.0)
+    assert strict.sets[0].config.limits.v_max == 0.7
+    nodes = np.array([[0.96, -0.46], [0.96, -0.61], [0.91, -0.8], [1.0, -0.97],
+                      [1.1, -1.14], [1.21, -1.31], [1.32, -1.48], [1.42, -1.65]])
+    calm = build_trajectory(nodes, t0=17.4, heading=math.atan2(-0.40, 0.15))
+    assert not kinked(calm, 17.4, Limits())
+    assert kinked(calm, 17.4, strict.sets[1].config.limits)
+
+
 def test_success_over_feasible_leaves_out_the_rooms_with_no_way(tmp_path, capsys):
     """``success_over = "feasible"``: the doorway person of seed 9 stands where no
     footprint-clear way is left (pipeline.evaluation.feasible); seeds 8 and 10 have one.

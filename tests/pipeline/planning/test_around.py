@@ -9,8 +9,6 @@ import math
 import numpy as np
 
 from wheelchair_twin.pipeline.planning.around import (
-    KINK_ACCEL,
-    KINK_JERK,
     REVERSE_LIMIT,
     SweptPlanner,
     kinked,
@@ -22,6 +20,7 @@ from wheelchair_twin.pipeline.planning.frontier import Path, PlannerParams
 from wheelchair_twin.pipeline.planning.trajectory import DesiredState, Limits, build_trajectory
 
 BODY = Body(rear=0.25, front=0.75, half=0.31, a=0.7)
+LIMITS = Limits()
 DOOR, NORMAL = np.array([0.0, 3.0]), np.array([0.0, 1.0])
 
 
@@ -90,12 +89,12 @@ def test_a_replan_onto_a_sharp_turn_is_refused():
     traj = build_trajectory(np.vstack([start.h, nodes]), t0=16.0, start=start)
     ts = np.arange(16.0, 19.0, 0.05)
     peak = max(float(np.hypot(*traj.state(float(t)).ddh)) for t in ts)
-    assert KINK_ACCEL < peak < 2.0
-    assert kinked(traj, 16.0)
+    assert LIMITS.kink_accel < peak < 2.0
+    assert kinked(traj, 16.0, LIMITS)
     # the same nodes, taken from rest along the first leg: a gentle plan, not refused
     calm = build_trajectory(np.vstack([start.h, nodes]), t0=16.0,
                             heading=math.atan2(-0.27, 0.3))
-    assert not kinked(calm, 16.0)
+    assert not kinked(calm, 16.0, LIMITS)
 
 
 def test_a_replan_onto_a_close_zigzag_is_refused():
@@ -115,12 +114,12 @@ def test_a_replan_onto_a_close_zigzag_is_refused():
     traj = build_trajectory(np.vstack([start.h, nodes]), t0=17.4, start=start)
     ts = np.arange(17.4, 20.4, 0.05)
     ddh = np.array([traj.state(float(t)).ddh for t in ts])
-    assert np.hypot(*ddh.T).max() < KINK_ACCEL  # not the acceleration rule's case
-    assert np.hypot(*np.diff(ddh, axis=0).T).max() / 0.05 > KINK_JERK
-    assert kinked(traj, 17.4)
+    assert np.hypot(*ddh.T).max() < LIMITS.kink_accel  # not the acceleration rule's case
+    assert np.hypot(*np.diff(ddh, axis=0).T).max() / 0.05 > LIMITS.kink_jerk
+    assert kinked(traj, 17.4, LIMITS)
     calm = build_trajectory(np.vstack([start.h, nodes]), t0=17.4,
                             heading=math.atan2(-0.40, 0.15))
-    assert not kinked(calm, 17.4)
+    assert not kinked(calm, 17.4, LIMITS)
 
 
 def test_a_chair_that_has_waited_takes_a_way_that_keeps_the_margins_but_not_the_spare():
