@@ -13,6 +13,14 @@ gyration, to the requested θ. The bounds are what a real powered chair can have
 no physical chair of this structure can have — e.g. θ4 < 1 or θ6 < 1 (the formulas give
 1 + a positive back-EMF term), or θ3/θ5 other than d² (θ4−1) / (4 (θ6−1)) — and the
 result says which parameter cannot be met and by how much.
+
+Eight constants for six θ leave a family of chairs with the same θ (a stiffer speed
+servo's derivative gain kDT trades against the wheel-axis inertia Ie, for one). The fit
+picks the member nearest the base chair: each constant adds a residual
+``REGULARIZE · (x − x_base) / (upper − lower)``, far below the θ tolerances. Without it
+the chosen member depended on the last bits of the arithmetic: numpy's AVX-512 loops
+(an AMD Zen 5) gave Ie 0.142 kg·m² and kDT 29.3 where AVX2 gave 0.665 and 20.1 for
+the same published θ, two twins whose 300 s excitation identified θ2 3.3 % apart.
 """
 
 from __future__ import annotations
@@ -53,6 +61,9 @@ MAX_STEP_STIFFNESS = 0.5
 #: tolerances for "met": relative for θ1, θ2, θ4, θ6; absolute for θ3, θ5.
 REL_TOL = 0.01
 ABS_TOL = 0.001
+#: weight of the pull towards the base chair's constants, per unit of their bounds' span
+#: (module doc): a thousandth of the θ residuals' scale
+REGULARIZE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -115,7 +126,8 @@ def calibrate(theta: np.ndarray, *, base: ChairParameters | None = None,
         penalties = 100.0 * np.array([max(0.0, MIN_B - mp.b),
                                       max(0.0, stiff - MAX_STEP_STIFFNESS),
                                       max(0.0, wheel_step_stability(p, spin) - 1.0)])
-        return np.concatenate(((th - theta) / scale, penalties))
+        return np.concatenate(((th - theta) / scale, penalties,
+                               REGULARIZE * (x - x0) / (hi - lo)))
 
     x0 = np.clip(np.array([getattr(base, n) for n in names]), lo, hi)
     best = None

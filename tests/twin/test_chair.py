@@ -115,6 +115,22 @@ def test_calibrate_reaches_a_physical_theta():
                                rtol=0.01)
 
 
+@pytest.mark.parametrize("published", [THETA_55KG, THETA_125KG], ids=["55 kg", "125 kg"])
+def test_calibrate_picks_one_chair_not_whichever_the_last_bits_give(published):
+    """Eight constants for six θ leave a family of chairs with the same θ; calibrate
+    returns the member nearest the base chair (``REGULARIZE``), so that θ changed in its
+    tenth digit gives the same chair. Without the pull the fit jumped between members
+    (Ie 0.14 and 0.65 kg·m², kDT 29 and 20 for the 55 kg θ and a 1e-10 change; numpy's
+    AVX-512 and AVX2 loops did the same to the round trip's chair)."""
+    ref = calibrate(published).parameters
+    for eps in (1e-10, -1e-10, 1e-8, -1e-8):
+        p = calibrate(published * (1 + eps)).parameters
+        for name in ("kpt", "kpr", "kdt", "wheel_inertia", "occupant_mass", "occupant_x",
+                     "occupant_gyration"):
+            assert getattr(p, name) == pytest.approx(getattr(ref, name), rel=0.01), \
+                (eps, name)
+
+
 def test_calibrate_says_which_theta_no_chair_can_have():
     res = calibrate(THETA_125KG)  # θ4 = 0.9883 < 1: impossible with a P servo
     assert any(line.startswith("θ4") for line in res.unmet)
