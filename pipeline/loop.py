@@ -502,8 +502,20 @@ class DoorCrossing:
         return path
 
     def _waited(self, t: float) -> float:
-        """s since the current blockage began (0 when there is none)."""
-        return 0.0 if self.blocked_since is None else t - self.blocked_since
+        """s since the current blockage began, as patience counts it
+        (:meth:`SweptPlanner.spare`): 0 when there is none, and while a tracked person
+        walks or was not seen in this scan. Patience is for people who stay, in view: a
+        remembered person may have walked out of it (door-middle with a person pausing in
+        the way, ``test_faults_for_20_seeds[pause]``: a patient plan around one who had
+        left the fan ended facing a wall, and 13 of 20 seeds gave up)."""
+        if self.blocked_since is None:
+            return 0.0
+        confirm = self.config.memory.confirm
+        seen = {id(tr) for tr, _ in self.memory.assigned}
+        if any(tr.hits >= confirm and (id(tr) not in seen or tr.speed > WALKING)
+               for tr in self.memory.tracks):
+            return 0.0
+        return t - self.blocked_since
 
     def _trajectory_conflict(self, traj, t: float, horizon: float) -> Conflict:
         """The swept-footprint test of ``traj`` from now for ``horizon`` seconds, from the

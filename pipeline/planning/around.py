@@ -34,13 +34,14 @@ margins, so that a fresh plan does not fail the next period's test (the loop's o
 of the trajectory it tracks add none). A person standing for good near the doorway's
 axis can leave a way in that keeps the margins with less than that to spare; a chair in
 motion does not take it (a replan that fails the next test is a stop). A chair that has
-waited ``PATIENCE`` s at rest (:meth:`SweptPlanner.spare`) tests every candidate without
-the spare, the margins to walls and people kept, and candidate 5 searches ten times as
-many poses, every ``PATIENT_EVERY`` s. A plan that passes so and fails with the spare
-is marked ``patient``: the loop's clock of the blockage runs on while the chair follows
-it (a marginal way that leads to another stop is the same blockage, and
-``blocked_timeout`` still ends it); one that passes with the spare too ends the blockage
-as every plan does.
+waited ``PATIENCE`` s at rest (:meth:`SweptPlanner.spare`; the loop counts the wait
+only while every tracked person stands in view, ``DoorCrossing._waited``) tests every
+candidate without the spare, the margins to walls and people kept, and candidate 5
+searches ten times as many poses, every ``PATIENT_EVERY`` s. A plan that passes so and
+fails with the spare is marked ``patient``: the loop's clock of the blockage runs on
+while the chair follows it (a marginal way that leads to another stop is the same
+blockage, and ``blocked_timeout`` still ends it); one that passes with the spare too
+ends the blockage as every plan does.
 
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and

@@ -140,6 +140,37 @@ def _report(rows: list[dict]) -> None:
           f"m/s³, peak acceleration median {np.median(acc):.2f}, max {acc.max():.2f} m/s²")
 
 
+def test_patience_counts_only_while_every_tracked_person_stands_in_view():
+    """``DoorCrossing._waited``, the clock of patience (``SweptPlanner.spare``): the time
+    since the blockage began, but 0 while a confirmed person is not seen in this scan (a
+    remembered person may have left) or walks. Counted for a remembered person who had
+    walked out of the fan, patience planned round where they had stood, and in
+    ``test_faults_for_20_seeds[pause]`` 13 of 20 seeds then gave up (hand-made tracks)."""
+    import numpy as np
+    from flat_world import CHAIR
+
+    from wheelchair_twin.pipeline.loop import DoorCrossing
+    from wheelchair_twin.pipeline.perception.obstacles import Track
+
+    loop = DoorCrossing(CHAIR, LoopConfig())
+    assert loop._waited(5.0) == 0.0  # no blockage
+    loop.blocked_since = 1.0
+    hits = loop.config.memory.confirm
+    person = Track(np.array([2.0, 1.0, 0.0, 0.0]), np.eye(4), 0.25, 12.0, hits=hits, seen=12.0)
+    loop.memory.tracks = [person]
+    loop.memory.assigned = [(person, (80, 90))]
+    assert loop._waited(12.0) == pytest.approx(11.0)  # standing, in view
+    loop.memory.assigned = []
+    assert loop._waited(12.0) == 0.0  # remembered, not seen in this scan
+    person.x[2] = 0.6
+    loop.memory.assigned = [(person, (80, 90))]
+    assert loop._waited(12.0) == 0.0  # in view, walking
+    person.x[2] = 0.0
+    blip = Track(np.array([3.0, 0.0, 0.0, 0.0]), np.eye(4), 0.2, 12.0, hits=1, seen=11.0)
+    loop.memory.tracks = [person, blip]
+    assert loop._waited(12.0) == pytest.approx(11.0)  # a tentative track does not count
+
+
 @pytest.mark.slow
 def test_500_random_runs_with_people_run_and_touch_no_wall(sweep):
     assert len(sweep) == RUNS and not [r["seed"] for r in sweep if r.get("error")]
