@@ -485,14 +485,15 @@ class DoorCrossing:
                                 heading=pose_h[2],
                                 slow_points=slow_points(door_g, self._known.people))
         path.trajectory = traj
-        spare = self.planner.spare(start, self._waited(t))
+        waited = self._waited(t)
+        spare = self.planner.spare(start, waited)
         conflict = self.planner.test(path, t, pose_h[2], self._known, spare)
         if conflict.clear:
             self.planner.mark_patient(path, t, pose_h[2], self._known, spare)
         else:
             self.planner.attempts = []
             moves = self.planner.motions(scan, pose_h, door_g, n, start, t, self._known,
-                                         self._waited(t))
+                                         waited)
             if moves is not None:
                 return moves
             path.trajectory = None

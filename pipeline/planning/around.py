@@ -46,11 +46,10 @@ ends the blockage as every plan does.
 Each test holds the people to every pose of the trajectory and the static points to the
 poses the chair drives before its next replan (:func:`.footprint.static_reach`), and
 refuses a plan whose h accelerates by more than 1.5 m/s², or changes its acceleration
-faster than 5 m/s³, in its first 3 s (the comfort limits of the criteria, ``Limits.kink_*``;
-:func:`kinked`: a replan from a moving state into
-nodes that fold back, turn sharply or zigzag close ahead) and one that
-drives the chair backwards by more than 5 cm (:func:`reverse_travel`: the laser sees
-only ahead).
+faster than 5 m/s³, in its first 3 s (the comfort limits of the criteria,
+``Limits.kink_*``; :func:`kinked`: a replan from a moving state into nodes that fold
+back, turn sharply or zigzag close ahead) and one that drives the chair backwards by
+more than 5 cm (:func:`reverse_travel`: the laser sees only ahead).
 
 Every candidate's time law keeps to ``Limits.v_slow`` near the doorway and near every
 tracked person (:func:`slow_points`): a person beside the path may step into it, and the
@@ -123,6 +122,17 @@ def kinked(traj, t0: float, limits: Limits) -> bool:
     if np.hypot(*ddh.T).max(initial=0.0) > limits.kink_accel:
         return True
     return bool(np.hypot(*np.diff(ddh, axis=0).T).max(initial=0.0) > limits.kink_jerk * step)
+
+
+def _moving(start: DesiredState | None) -> bool:
+    """Is the desired state a replan starts from in motion (faster than 5 cm/s)?"""
+    return start is not None and float(np.hypot(*start.dh)) > 0.05
+
+
+def patient(start: DesiredState | None, waited: float) -> bool:
+    """Has the chair waited ``PATIENCE`` s (``waited``, as the loop counts it) at rest
+    (module doc: patience)?"""
+    return not _moving(start) and waited >= PATIENCE
 
 
 def slow_points(door: np.ndarray, people: np.ndarray) -> np.ndarray:
@@ -242,10 +252,8 @@ class SweptPlanner:
 
     def spare(self, start: DesiredState | None, waited: float) -> float:
         """The margin added to every margin when a plan from ``start`` is tested:
-        ``clearance.spare``, or none once the chair has waited ``PATIENCE`` s at rest
-        (module doc)."""
-        moving = start is not None and float(np.hypot(*start.dh)) > 0.05
-        return 0.0 if not moving and waited >= PATIENCE else self.clearance.spare
+        ``clearance.spare``, or none once the chair is :func:`patient` (module doc)."""
+        return 0.0 if patient(start, waited) else self.clearance.spare
 
     def mark_patient(self, path: Path, t0: float, psi: float, obstacles: Obstacles,
                      spare: float) -> Path:
@@ -321,9 +329,9 @@ class SweptPlanner:
         """Candidate 5 (module doc): a path of h from the chair's own motions that passes
         the test, or None (none found, or searched less than ``LATTICE_EVERY`` s ago,
         ``PATIENT_EVERY`` s once the chair has ``waited`` ``PATIENCE`` s at rest)."""
-        moving = start is not None and float(np.hypot(*start.dh)) > 0.05
-        patient = not moving and waited >= PATIENCE
-        if t0 - self._lattice_at < (PATIENT_EVERY if patient else LATTICE_EVERY):
+        moving = _moving(start)
+        waiting = patient(start, waited)
+        if t0 - self._lattice_at < (PATIENT_EVERY if waiting else LATTICE_EVERY):
             return None
         a = self.body.a
         x, y, psi = (float(v) for v in pose_h)
@@ -335,7 +343,7 @@ class SweptPlanner:
         # the commanded speed by 0.5 m/s from one period to the next
         params = replace(self.lattice, commit=math.inf) if moving else self.lattice
         spare = self.spare(start, waited)
-        if patient:
+        if waiting:
             params = replace(params, max_expansions=PATIENT_EXPANSIONS)
         poses = search(axle, door, n, self.body, obstacles, t0, spare,
                        params, View.of(scan, axle), turn_first=not moving)
@@ -355,7 +363,7 @@ class SweptPlanner:
         path = Path(nodes, int(np.argmin(np.hypot(*(nodes - door).T))), door.copy(), n,
                     trajectory=traj)
         conflict = self.test(path, t0, psi, obstacles, spare)
-        self.attempts.append(Attempt("own motions, patient" if patient else "own motions",
+        self.attempts.append(Attempt("own motions, patient" if waiting else "own motions",
                                      path, conflict))
         if conflict.clear:
             return self.mark_patient(path, t0, psi, obstacles, spare)
